@@ -1,0 +1,333 @@
+"""Goal-conditioned locomotion environment for a muscle-actuated character.
+
+## Description
+A character built from a morphology spec (``configs/characters/<name>.yaml``) is driven by its
+muscles. Each control step (default 0.03 s = 15 physics steps of 2 ms) the agent sets every
+muscle's excitation; MuJoCo integrates the activation dynamics and the body. The task is to move
+with a commanded velocity and facing, at a commanded metabolic rate, keeping a target posture.
+
+## Action space
+``Box(0, 1, (n_muscles,), float32)``: muscle excitations, in the spec's muscle order. Values
+outside [0, 1] are clipped; NaN or inf raises ``ValueError``.
+
+## Observation space
+``Box(-inf, inf, (state_dim + goal_dim,), float32)``: the character state in the root's heading
+frame followed by the goal features (``freemusco_envs.observation`` gives the exact layout;
+``env.unwrapped.state_dim`` / ``goal_dim`` split them).
+
+## Goals
+``speed`` (m/s), travel ``direction`` and ``facing`` (rad, world frame), ``energy`` (W/kg) and
+``pose`` (joint angles, rad). Random goals are drawn at reset and resampled every
+``goal_resample_steps`` control steps, until the user fixes one with
+``reset(options={"goal": {...}})`` or ``env.unwrapped.set_goal(...)`` (any subset of keys; the rest
+take defaults). ``env.unwrapped.goal_ranges`` lists the valid ranges; an out-of-range goal raises
+``ValueError``.
+
+## Rewards
+The negative per-step locomotion objective: ``reward = sum(info["reward_<term>"])`` with terms
+vel (|v_root,xy - v_goal|_1), dir (|facing vector - goal facing|_1), height (one-sided: only a root
+below the target height counts), up (|root up - world up|_1), pose (|posture - goal posture|_1) and
+energy (|E - E_goal| / energy_scale), each multiplied by its weight from the env YAML.
+
+## Episode end
+Terminated when the root stays below ``fall_height_fraction`` of its nominal height for
+``fall_patience`` steps (``info["fallen"]``) or when the simulation becomes unstable (non-finite
+state or a MuJoCo warning; ``info["unstable"]``). Truncated by the registered TimeLimit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from freemusco_envs.characters import build_model, load_character
+from freemusco_envs.config import load_env_config
+from freemusco_envs.energy import MuscleEnergyModel
+from freemusco_envs.goals import Goal, GoalRanges, GoalSampler, goal_vector
+from freemusco_envs.observation import StateLayout, goal_features, heading, posture, read_sim_state, state_features
+
+REWARD_TERMS = ("vel", "dir", "height", "up", "pose", "energy")
+
+
+class LocomotionEnv(gym.Env):
+    """Muscle-driven locomotion toward a commanded velocity, facing, energy and posture."""
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 33}
+
+    def __init__(
+        self,
+        character: str = "humanoid",
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        **config_overrides: Any,
+    ) -> None:
+        self.spec_character = load_character(character)
+        self.character_name = self.spec_character.name
+        self.config = load_env_config(self.character_name, config_overrides)
+        cfg = self.config
+        self.frame_skip = int(cfg["frame_skip"])
+        if self.frame_skip < 1:
+            raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
+        self.model = build_model(self.spec_character, timestep=float(cfg["timestep"]))
+        self.data = mujoco.MjData(self.model)
+        self.dt = self.model.opt.timestep * self.frame_skip
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+
+        m = self.model
+        self.n_muscles = m.nu
+        self.layout = StateLayout(n_bodies=m.nbody - 1, n_muscles=m.nu)
+        self.state_dim = self.layout.state_dim
+        self.goal_dim = self.layout.goal_dim
+        self.body_mass = float(m.body_mass.sum())
+        self.root_height_nominal = float(self.spec_character.root_height)
+        self.target_height = cfg["target_height_fraction"] * self.root_height_nominal
+        self.fall_height = cfg["fall_height_fraction"] * self.root_height_nominal
+        self.energy_scale = float(cfg["energy_scale"])
+        self.reward_weights = {k: float(cfg["reward_weights"][k]) for k in REWARD_TERMS}
+        em = cfg["energy_model"]
+        self.energy_model = MuscleEnergyModel.from_mujoco(
+            m, body_mass=self.body_mass, slow_twitch_fraction=em["slow_twitch_fraction"], basal_rate=em["basal_rate"]
+        )
+
+        self._pose_qpos_adr = np.array([m.joint(n).qposadr[0] for n in self.spec_character.pose_joints])
+        self._rest_qpos = self.spec_character.rest_qpos(m)
+        self.rest_pose = self._rest_qpos[self._pose_qpos_adr].copy()
+        jnt_ids = [m.joint(n).id for n in self.spec_character.pose_joints]
+        self.goal_ranges_obj = GoalRanges(
+            speed=tuple(cfg["goal_ranges"]["speed"]),
+            energy=tuple(cfg["goal_ranges"]["energy"]),
+            pose_joints=tuple(self.spec_character.pose_joints),
+            pose_low=m.jnt_range[jnt_ids, 0].copy(),
+            pose_high=m.jnt_range[jnt_ids, 1].copy(),
+        )
+        gs = cfg["goal_sampling"]
+        self.goal_sampler = GoalSampler(
+            ranges=self.goal_ranges_obj,
+            p_stand=gs["p_stand"],
+            p_independent_facing=gs["p_independent_facing"],
+            p_random_pose=gs["p_random_pose"],
+            pose_noise=gs["pose_noise"],
+            pose_noise_joints=tuple(gs["pose_noise_joints"]),
+        )
+        self._scratch = mujoco.MjData(m)
+        self.rest_posture = self.posture_of_pose(self.rest_pose)
+
+        self.effector_names = [e.name for e in self.spec_character.end_effectors]
+        self._effector_geoms = np.array([m.geom(n).id for n in self.effector_names], dtype=int)
+        self._floor_geom = m.geom("floor").id
+
+        self.action_space = spaces.Box(0.0, 1.0, (self.n_muscles,), np.float32)
+        obs_dim = self.state_dim + self.goal_dim
+        self.observation_space = spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+
+        # per-substep muscle samples for the energy model (filled in step, no allocation)
+        self._act_buf = np.zeros((self.frame_skip, self.n_muscles))
+        self._len_buf = np.zeros_like(self._act_buf)
+        self._vel_buf = np.zeros_like(self._act_buf)
+        self._ctrl_buf = np.zeros_like(self._act_buf)
+
+        self.render_mode = render_mode
+        self._renderer = None
+        self._render_size = (width, height)
+
+        self.goal = Goal(pose=self.rest_pose.copy())
+        self.goal_vector = goal_vector(self.goal, self.energy_scale, self.rest_posture)
+        self._user_goal = False
+        self._next_resample = 0
+        self._steps = 0
+        self._low_steps = 0
+        self._sim_state = read_sim_state(m, self.data)
+
+    # ------------------------------------------------------------------ goals
+    @property
+    def goal_ranges(self) -> dict[str, Any]:
+        """Valid range of every goal key for this character."""
+        return self.goal_ranges_obj.as_dict()
+
+    def posture_of_pose(self, pose: np.ndarray) -> np.ndarray:
+        """Posture features (see observation.posture) of the rest root with ``pose`` joint angles."""
+        d = self._scratch
+        d.qpos[:] = self._rest_qpos
+        d.qpos[self._pose_qpos_adr] = pose
+        mujoco.mj_kinematics(self.model, d)
+        return posture(read_sim_state(self.model, d), self.layout)
+
+    def _apply_goal(self, goal: Goal) -> None:
+        self.goal = goal
+        pose = self.rest_pose if goal.pose is None else goal.pose
+        post = self.rest_posture if np.array_equal(pose, self.rest_pose) else self.posture_of_pose(pose)
+        self.goal_vector = goal_vector(goal, self.energy_scale, post)
+
+    def set_goal(self, **values: Any) -> Goal:
+        """Fix the goal (keys: speed, direction, facing, energy, pose; the rest take defaults).
+        It stays in force, with no random resampling, until changed."""
+        goal = self.goal_ranges_obj.make(values, self.rest_pose)
+        self._apply_goal(goal)
+        self._user_goal = True
+        return goal
+
+    def sample_goal_vector(self, rng: np.random.Generator) -> np.ndarray:
+        """A random training goal as a world-frame goal vector (does not change the env's goal)."""
+        g = self.goal_sampler.sample(rng, self.rest_pose)
+        post = self.rest_posture if g.pose is None or np.array_equal(g.pose, self.rest_pose) else self.posture_of_pose(g.pose)
+        return goal_vector(g, self.energy_scale, post)
+
+    def _resample_goal(self) -> None:
+        self._apply_goal(self.goal_sampler.sample(self.np_random, self.rest_pose))
+        lo, hi = self.config["goal_resample_steps"]
+        self._next_resample = self._steps + int(self.np_random.integers(lo, hi + 1))
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        qpos = self._rest_qpos.copy()
+        noise = self.config["reset_noise_scale"]
+        if noise > 0:
+            lo, hi = self.goal_ranges_obj.pose_low, self.goal_ranges_obj.pose_high
+            qpos[self._pose_qpos_adr] = np.clip(
+                qpos[self._pose_qpos_adr] + self.np_random.uniform(-noise, noise, self._pose_qpos_adr.size), lo, hi
+            )
+        if self.config["random_initial_heading"]:
+            yaw = float(self.np_random.uniform(-math.pi, math.pi))
+            qpos[3:7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        self._steps = 0
+        self._low_steps = 0
+        self._warnings = int(sum(w.number for w in d.warning))
+        if options.get("goal") is not None:
+            self.set_goal(**options["goal"])
+        elif self._user_goal and "goal" not in options:
+            self._apply_goal(self.goal)  # a user goal outlives resets; options={"goal": None} frees it
+        else:
+            self._user_goal = False
+            self._resample_goal()
+        self._sim_state = read_sim_state(m, d)
+        obs = self._observation()
+        info = {"sim_state": self._sim_state.copy(), "goal_vector": self.goal_vector.copy()}
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.n_muscles,):
+            raise ValueError(f"action must have shape ({self.n_muscles},), got {a.shape}")
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a))
+            raise ValueError(f"action contains NaN/inf at muscle index {bad.tolist()[:5]} ({self.model.actuator(int(bad[0])).name})")
+        m, d = self.model, self.data
+        np.clip(a, 0.0, 1.0, out=d.ctrl)
+        goal_in_force = self.goal_vector
+        for i in range(self.frame_skip):
+            mujoco.mj_step(m, d)
+            self._act_buf[i] = d.act
+            self._len_buf[i] = d.actuator_length
+            self._vel_buf[i] = d.actuator_velocity
+        self._steps += 1
+
+        warnings = int(sum(w.number for w in d.warning))
+        unstable = warnings > self._warnings or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+        self._warnings = warnings
+        if unstable:
+            # keep the last finite state as the observation; the episode ends here
+            obs = self._observation()
+            info = self._info(self._sim_state, energy=float("nan"), terms=None, fallen=False, unstable=True,
+                              goal_in_force=goal_in_force)
+            return obs, 0.0, True, False, info
+
+        self._ctrl_buf[:] = d.ctrl
+        energy = float(self.energy_model.rate(self._ctrl_buf, self._act_buf, self._len_buf, self._vel_buf).mean())
+        self._sim_state = sim = read_sim_state(m, d)
+        terms = self._reward_terms(sim, energy, goal_in_force)
+        reward = float(sum(terms.values()))
+        root_h = sim[2]
+        self._low_steps = self._low_steps + 1 if root_h < self.fall_height else 0
+        fallen = self._low_steps >= self.config["fall_patience"]
+        info = self._info(sim, energy, terms, fallen, False, goal_in_force)
+        if not self._user_goal and self._steps >= self._next_resample:
+            self._resample_goal()
+        obs = self._observation()
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, bool(fallen), False, info
+
+    # ------------------------------------------------------------------ pieces
+    def _observation(self) -> np.ndarray:
+        s = self._sim_state
+        return np.concatenate(
+            [state_features(s, self.layout), goal_features(s, self.goal_vector, self.layout)]
+        ).astype(np.float32)
+
+    def _reward_terms(self, sim: np.ndarray, energy: float, goal: np.ndarray) -> dict[str, float]:
+        _, rot, lin, _, _ = self.layout.split(sim)
+        r0 = rot[0]
+        fwd = r0[:2, 0]
+        fwd = fwd / max(np.linalg.norm(fwd), 1e-8)
+        raw = {
+            "vel": np.abs(lin[0, :2] - goal[:2]).sum(),
+            "dir": np.abs(fwd - goal[2:4]).sum(),
+            "height": max(0.0, self.target_height - sim[2]),
+            "up": np.abs(r0[:, 2] - (0.0, 0.0, 1.0)).sum(),
+            "pose": np.abs(posture(sim, self.layout) - goal[5:]).sum(),
+            "energy": abs(energy / self.energy_scale - goal[4]),
+        }
+        return {f"reward_{k}": -self.reward_weights[k] * float(v) for k, v in raw.items()}
+
+    def contacts(self) -> dict[str, bool]:
+        """End-effector name -> touching the floor now."""
+        d = self.data
+        touching = np.zeros(len(self.effector_names), dtype=bool)
+        if d.ncon:
+            pairs = d.contact.geom[: d.ncon]
+            floor = (pairs == self._floor_geom).any(axis=1)
+            for k, g in enumerate(self._effector_geoms):
+                touching[k] = bool((floor & (pairs == g).any(axis=1)).any())
+        return dict(zip(self.effector_names, touching.tolist()))
+
+    def _info(self, sim, energy, terms, fallen, unstable, goal_in_force) -> dict[str, Any]:
+        _, rot, lin, _, _ = self.layout.split(sim)
+        v = lin[0, :2].copy()
+        info = {
+            "energy": energy,
+            "root_velocity": v,
+            "root_speed": float(np.hypot(*v)),
+            "facing": float(heading(rot[0])),
+            "root_height": float(sim[2]),
+            "contacts": self.contacts(),
+            "fallen": bool(fallen),
+            "unstable": bool(unstable),
+            "sim_state": sim.copy(),
+            "goal_vector": np.asarray(goal_in_force).copy(),
+        }
+        if terms is not None:
+            info.update(terms)
+        return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gymnasium.make")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            w, h = self._render_size
+            self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, w)
+            self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, h)
+            self._renderer = MujocoRenderer(self.model, self.data, width=w, height=h, camera_name="track")
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,40 @@
+"""Gymnasium ids for every character spec in ``configs/characters`` and for the tasks.
+
+Gymnasium 1.x has no plugin entry points, so ``import freemusco_envs`` registers them. Entry points
+are strings, so registering loads neither MuJoCo models nor torch.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from freemusco_envs.config import config_dir, load_yaml
+
+TASKS = ("Navigate", "Ribbon")
+
+
+def env_id(character: str, task: str = "") -> str:
+    """``FreeMusco/<Character><Task>-v0`` for a character name such as ``chimanoid``."""
+    return f"FreeMusco/{character.capitalize()}{task}-v0"
+
+
+def character_names() -> list[str]:
+    return sorted(p.stem for p in (config_dir() / "characters").glob("*.yaml"))
+
+
+def register_envs() -> None:
+    """Register the locomotion env of every character spec found (a new YAML gets an id too)."""
+    defaults = load_yaml(config_dir() / "env" / "locomotion.yaml")["default"]
+    registered = set(gym.registry)
+    if "FreeMusco/Locomotion-v0" not in registered:
+        gym.register("FreeMusco/Locomotion-v0", entry_point="freemusco_envs.locomotion:LocomotionEnv",
+                     max_episode_steps=defaults["max_episode_steps"])
+    for name in character_names():
+        eid = env_id(name)
+        if eid not in registered:
+            gym.register(eid, entry_point="freemusco_envs.locomotion:LocomotionEnv",
+                         kwargs={"character": name}, max_episode_steps=defaults["max_episode_steps"])
+        for task in TASKS:
+            tid = env_id(name, task)
+            if tid not in registered:
+                gym.register(tid, entry_point=f"tasks.{task.lower()}:{task}Env", kwargs={"character": name})
