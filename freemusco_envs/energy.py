@@ -53,7 +53,8 @@ consumption in muscle contraction", J Biomech 37:81-88, building on Anderson & P
   slopes (both zero).  So ``g = 0.5`` for ``l̃ <= 0.5``, rising linearly to 1 at ``l̃ = 1``,
   falling linearly to 0 at ``l̃ = 1.5``, and 0 beyond.
 * shortening heat ``Ṡ = 0.25 · F · v_s`` with ``v_s = max(-v, 0)`` (m/s, shortening positive) and
-  ``F`` the *active* fibre force (N).  Optional lengthening heat ``-c_len · F · v_l`` with
+  ``F`` the *active* fibre force (N; OpenSim's probe uses the total fibre force here, active plus
+  passive; this project counts active force only).  Optional lengthening heat ``-c_len · F · v_l`` with
   ``v_l = max(v, 0)``; ``c_len = 0`` by default, Bhargava's force-dependent variant uses 0.157
   (a negative heat rate: energy absorbed during eccentric work).
 * mechanical work rate ``Ẇ = F · v_s``: positive (concentric) work only by default; negative work
@@ -62,6 +63,16 @@ consumption in muscle contraction", J Biomech 37:81-88, building on Anderson & P
   1 W/kg of muscle; we use the simpler non-negativity clamp).
 * whole body (W/kg): ``Σ_muscles total / body_mass + basal_rate`` with ``basal_rate = 1.2 W/kg``
   (OpenSim's default basal coefficient, Umberger et al. 2003).
+* ``F`` from MuJoCo state is ``max(act, 0) · fmax · FL · FV``: an activation undershoot below 0
+  (explicit integration) counts as 0; ``act`` above 1 is kept for the force, as MuJoCo applies it,
+  but clipped to 1 in the recruitment terms.
+
+Sources checked: MuJoCo ``src/engine/engine_util_misc.c`` (muscle curves, verified numerically
+against ``mujoco.mju_muscleGain`` / ``mju_muscleBias`` in the tests); opensim-core
+``OpenSim/Simulation/Model/Bhargava2004MuscleMetabolicsProbe.cpp`` (constants 40/133/74/111, the
+default maintenance curve, 0.25 and 0.157 shortening/lengthening coefficients, work rate from
+active force on shortening only, basal 1.2) and ``PiecewiseLinearFunction::calcValue`` (end-slope
+extrapolation).
 """
 
 from __future__ import annotations
@@ -100,10 +111,12 @@ BHARGAVA_LENGTHENING_COEF = 0.157  # dimensionless, optional eccentric term
 # extrapolation because both end segments are flat.
 _G_X = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
 _G_Y = np.array([0.5, 0.5, 1.0, 0.0, 0.0])
+_G_X_MINUS_1 = _G_X - 1.0  # same curve as a function of l̃ - 1
 
 _MJMINVAL = 1e-15  # MuJoCo's mjMINVAL (double precision)
 _MJ_GAIN_MUSCLE = 2  # mjtGain.mjGAIN_MUSCLE
 _HALF_PI = 0.5 * np.pi
+_QUARTER_PI = 0.25 * np.pi
 
 
 # ----------------------------------------------------------------------------- muscle geometry
@@ -149,64 +162,59 @@ def normalized_fiber_state(actuator_length, actuator_velocity, lengthrange, rang
 # ------------------------------------------------------------------------------- muscle curves
 
 
-def _fl_kernel(lnorm, inv_wl, inv_wr):
-    # MuJoCo's four half-quadratics share one width per side: 1 - a = a - lmin = (1 - lmin)/2 and
-    # b - 1 = lmax - b = (lmax - 1)/2.  With t = |l̃ - 1| / width:
-    #   t <= 1: 1 - t²/2;  1 < t <= 2: (2 - t)²/2;  t > 2: 0.
-    d = lnorm - 1.0
-    t = np.abs(d) * np.where(d <= 0.0, inv_wl, inv_wr)
-    inner = 1.0 - 0.5 * t * t
-    outer = np.maximum(2.0 - t, 0.0)
-    return np.where(t <= 1.0, inner, 0.5 * outer * outer)
-
-
-def _fl_widths(lmin, lmax):
-    lmin = np.asarray(lmin, dtype=float)
-    lmax = np.asarray(lmax, dtype=float)
-    inv_wl = 1.0 / np.maximum(_MJMINVAL, 0.5 * (1.0 - lmin))
-    inv_wr = 1.0 / np.maximum(_MJMINVAL, 0.5 * (lmax - 1.0))
-    return inv_wl, inv_wr
-
-
 def active_force_length(lnorm, lmin=0.5, lmax=1.6):
     """MuJoCo's active force-length curve ``mju_muscleGainLength`` (dimensionless, in [0, 1]).
 
-    Four half-quadratics with maximum 1 at ``l̃ = 1``, zero outside ``[lmin, lmax]``.
+    Four half-quadratics joined at ``a = (lmin + 1)/2``, 1 and ``b = (1 + lmax)/2``, maximum 1 at
+    ``l̃ = 1``, zero outside ``[lmin, lmax]``.
     """
-    inv_wl, inv_wr = _fl_widths(lmin, lmax)
-    return _fl_kernel(np.asarray(lnorm, dtype=float), inv_wl, inv_wr)
-
-
-def _fv_kernel(V, y, inv_y, fvmax):
-    # V <= -1: 0;  -1 < V <= 0: (V+1)²;  0 < V <= y: fvmax - (y-V)²/y;  V > y: fvmax.
-    s = np.maximum(V + 1.0, 0.0)
-    e = y - np.minimum(V, y)
-    return np.where(V <= 0.0, s * s, fvmax - e * e * inv_y)
+    L = np.asarray(lnorm, dtype=float)
+    lmin = np.asarray(lmin, dtype=float)
+    lmax = np.asarray(lmax, dtype=float)
+    a = 0.5 * (lmin + 1.0)
+    b = 0.5 * (1.0 + lmax)
+    x1 = (L - lmin) / np.maximum(_MJMINVAL, a - lmin)
+    x2 = (1.0 - L) / np.maximum(_MJMINVAL, 1.0 - a)
+    x3 = (L - 1.0) / np.maximum(_MJMINVAL, b - 1.0)
+    x4 = (lmax - L) / np.maximum(_MJMINVAL, lmax - b)
+    out = np.where(
+        L <= a,
+        0.5 * x1 * x1,
+        np.where(L <= 1.0, 1.0 - 0.5 * x2 * x2, np.where(L <= b, 1.0 - 0.5 * x3 * x3, 0.5 * x4 * x4)),
+    )
+    return np.where((lmin <= L) & (L <= lmax), out, 0.0)
 
 
 def force_velocity(vnorm, vmax=1.5, fvmax=1.2):
     """MuJoCo's force-velocity curve (the FV part of ``mju_muscleGain``), dimensionless.
 
-    ``vnorm`` in ``L0/s``; ``vmax`` is the maximal shortening velocity in ``L0/s``; ``fvmax`` the
-    eccentric force plateau.  0 when shortening at ``vmax`` or faster, 1 isometric, ``fvmax``
-    when lengthening at ``(fvmax - 1)·vmax`` or faster.
+    ``vnorm`` in ``L0/s`` (negative = shortening); ``vmax`` is the maximal shortening velocity in
+    ``L0/s``; ``fvmax`` the eccentric plateau.  With ``V = vnorm / vmax`` and ``y = fvmax - 1``:
+    ``V <= -1``: 0; ``-1 < V <= 0``: ``(V + 1)²``; ``0 < V <= y``: ``fvmax - (y - V)²/y``;
+    ``V > y``: ``fvmax``.
     """
     vmax = np.asarray(vmax, dtype=float)
     fvmax = np.asarray(fvmax, dtype=float)
     V = np.asarray(vnorm, dtype=float) / np.maximum(_MJMINVAL, vmax)
     y = fvmax - 1.0
-    return _fv_kernel(V, y, 1.0 / np.maximum(_MJMINVAL, y), fvmax)
+    e = y - V
+    return np.where(
+        V <= -1.0,
+        0.0,
+        np.where(V <= 0.0, (V + 1.0) ** 2, np.where(V <= y, fvmax - e * e / np.maximum(_MJMINVAL, y), fvmax)),
+    )
 
 
 def active_fiber_force(act, lnorm, vnorm, fmax, lmin=0.5, lmax=1.6, vmax=1.5, fvmax=1.2):
-    """Active fibre tension ``act · fmax · FL(l̃) · FV(ṽ)`` in N (>= 0 for act >= 0).
+    """Active fibre tension ``max(act, 0) · fmax · FL(l̃) · FV(ṽ)`` in N (>= 0).
 
-    Equals ``-mju_muscleGain(...) · act`` (MuJoCo's gain is negative: force < 0 is tension).
-    ``act`` is used as given (MuJoCo does not clamp it unless ``actlimited``).
+    Equals ``-mju_muscleGain(len, vel, lengthrange, acc0, gainprm) · act`` for ``act >= 0``
+    (MuJoCo's gain is negative: actuator force < 0 is tension).  ``act`` is not clipped above 1
+    (MuJoCo does not clamp it unless ``actlimited``); an undershoot below 0 counts as 0.
     """
     fl = active_force_length(lnorm, lmin, lmax)
     fv = force_velocity(vnorm, vmax, fvmax)
-    return np.asarray(act, dtype=float) * np.asarray(fmax, dtype=float) * fl * fv
+    return np.maximum(np.asarray(act, dtype=float), 0.0) * np.asarray(fmax, dtype=float) * fl * fv
 
 
 def passive_fiber_force(lnorm, fmax, lmax=1.6, fpmax=1.3):
@@ -344,15 +352,18 @@ def cost_of_transport(energy_rates_wkg, dt, distance, net=False, basal_rate=BASA
 class MuscleEnergyModel:
     """Metabolic rate straight from MuJoCo run-time quantities.
 
-    Static per-muscle parameters are broadcast to ``(n_muscles,)`` and combined once; :meth:`rate`
-    then takes ``data.ctrl``, ``data.act``, ``data.actuator_length``, ``data.actuator_velocity``
-    (restricted to the muscles, see ``actuator_ids`` / ``act_ids``) shaped ``(..., n_muscles)``
-    and returns W/kg shaped ``(...)``.
+    Static per-muscle parameters are broadcast to ``(n_muscles,)`` and combined once.
+    :meth:`rate` takes ``data.ctrl``, ``data.act``, ``data.actuator_length`` and
+    ``data.actuator_velocity`` restricted to the muscles (index them with ``actuator_ids`` and
+    ``act_ids``; when every actuator is a muscle these are ``arange(n)``), shaped
+    ``(..., n_muscles)``, and returns W/kg (basal included) shaped ``(...)``.
 
-    Parameters: ``fmax`` (N), ``lengthrange`` ``(n, 2)`` (m), ``range_`` ``(2,)`` or ``(n, 2)``,
-    ``lmin``, ``lmax``, ``vmax`` (L0/s), ``fvmax``, ``body_mass`` (kg), ``slow_twitch`` (r),
-    ``basal`` (W/kg), ``lengthening_heat_coef``, ``count_negative_work`` (see module docstring),
-    ``density`` and ``specific_tension`` for the muscle masses.
+    Parameters: ``fmax`` peak force (N), ``lengthrange`` ``(n, 2)`` actuator length range (m),
+    ``body_mass`` (kg), ``range_`` ``(2,)`` or ``(n, 2)``, ``lmin``, ``lmax``, ``vmax`` (L0/s),
+    ``fvmax`` (MuJoCo ``gainprm``), ``slow_twitch`` fraction r in [0, 1], ``basal`` (W/kg),
+    ``lengthening_heat_coef`` and ``count_negative_work`` (see the module docstring),
+    ``density`` (kg/m³) and ``specific_tension`` (N/m²) for the muscle masses, or
+    ``muscle_mass_kg`` ``(n,)`` to give the masses directly.
     """
 
     def __init__(
@@ -373,57 +384,92 @@ class MuscleEnergyModel:
         specific_tension=SPECIFIC_TENSION,
         actuator_ids=None,
         act_ids=None,
+        muscle_mass_kg=None,
     ):
-        fmax = np.atleast_1d(np.asarray(fmax, dtype=float))
-        n = fmax.shape[-1]
-        lr = np.broadcast_to(np.asarray(lengthrange, dtype=float), (n, 2))
-        rg = np.broadcast_to(np.asarray(range_, dtype=float), (n, 2))
+        fmax = np.atleast_1d(np.asarray(fmax, dtype=float)).reshape(-1)
+        n = fmax.shape[0]
 
         def vec(x):
             return np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
 
+        lr = np.broadcast_to(np.asarray(lengthrange, dtype=float), (n, 2)).copy()
+        rg = np.broadcast_to(np.asarray(range_, dtype=float), (n, 2)).copy()
         if body_mass is None or not float(body_mass) > 0.0:
             raise ValueError(f"body_mass must be > 0, got {body_mass!r}")
+        if np.any(~(fmax > 0.0)):
+            raise ValueError("fmax must be > 0 for every muscle")
+        if np.any(~(lr[:, 1] > lr[:, 0])):
+            raise ValueError("lengthrange must satisfy lengthrange[:, 1] > lengthrange[:, 0]")
+        if np.any(~(rg[:, 1] > rg[:, 0])):
+            raise ValueError("range_ must satisfy range_[..., 1] > range_[..., 0]")
+        r = vec(slow_twitch)
+        if np.any((r < 0.0) | (r > 1.0)):
+            raise ValueError("slow_twitch must lie in [0, 1]")
+
         self.n_muscles = n
         self.fmax = fmax.copy()
-        self.lengthrange = lr.copy()
-        self.range_ = rg.copy()
+        self.lengthrange = lr
+        self.range_ = rg
         self.lmin, self.lmax = vec(lmin), vec(lmax)
         self.vmax, self.fvmax = vec(vmax), vec(fvmax)
-        self.slow_twitch = vec(slow_twitch)
+        self.slow_twitch = r
         self.body_mass = float(body_mass)
         self.basal = float(basal)
         self.lengthening_heat_coef = float(lengthening_heat_coef)
         self.count_negative_work = bool(count_negative_work)
-        self.actuator_ids = None if actuator_ids is None else np.asarray(actuator_ids, dtype=int)
-        self.act_ids = None if act_ids is None else np.asarray(act_ids, dtype=int)
+        self.actuator_ids = np.arange(n) if actuator_ids is None else np.asarray(actuator_ids, dtype=int)
+        self.act_ids = np.arange(n) if act_ids is None else np.asarray(act_ids, dtype=int)
 
-        self.optimal_fiber_length = (lr[:, 1] - lr[:, 0]) / np.maximum(_MJMINVAL, rg[:, 1] - rg[:, 0])
-        self.muscle_mass = muscle_mass(self.fmax, self.optimal_fiber_length, density, specific_tension)
+        L0 = (lr[:, 1] - lr[:, 0]) / (rg[:, 1] - rg[:, 0])
+        self.optimal_fiber_length = L0  # m
+        self.muscle_mass = muscle_mass(fmax, L0, density, specific_tension)  # kg
+        if muscle_mass_kg is not None:
+            # MuJoCo's L0 follows from the sampled length range and can be far longer than a
+            # physiological fibre; callers with a better fibre-length estimate pass the masses.
+            override = np.broadcast_to(np.asarray(muscle_mass_kg, dtype=float), (n,)).copy()
+            if np.any(~(override > 0.0)):
+                raise ValueError("muscle_mass_kg must be > 0 for every muscle")
+            self.muscle_mass = override
 
-        # Precomputed kernels' constants.
-        L0c = np.maximum(_MJMINVAL, self.optimal_fiber_length)
-        self._inv_L0 = 1.0 / L0c
-        self._l_offset = rg[:, 0] - lr[:, 0] / L0c  # l̃ = len/L0 + offset
-        self._inv_L0vmax = 1.0 / np.maximum(_MJMINVAL, L0c * self.vmax)
-        self._inv_wl, self._inv_wr = _fl_widths(self.lmin, self.lmax)
-        self._y = self.fvmax - 1.0
-        self._inv_y = 1.0 / np.maximum(_MJMINVAL, self._y)
-        m, r = self.muscle_mass, self.slow_twitch
-        self._cA = np.stack([m * ACTIVATION_SLOW * r, m * ACTIVATION_FAST * (1.0 - r)])
-        self._cM = np.stack([m * MAINTENANCE_SLOW * r, m * MAINTENANCE_FAST * (1.0 - r)])
+        # Constants of the fast path in rate().
+        m = self.muscle_mass
+        self._inv_L0 = 1.0 / L0
+        self._d_offset = rg[:, 0] - lr[:, 0] / L0 - 1.0  # l̃ - 1 = len / L0 + offset
+        self._inv_L0vmax = 1.0 / np.maximum(_MJMINVAL, L0 * self.vmax)
+        # FL: each side's two half-quadratics share one width, 1 - a = a - lmin = (1 - lmin)/2
+        # and b - 1 = lmax - b = (lmax - 1)/2; with t = |l̃ - 1|/width and p = min(t, 2):
+        # FL = 1 - p²/2 + max(p - 1, 0)² (= 1 - t²/2 for t <= 1, (2 - t)²/2 up to t = 2, then 0).
+        self._neg_inv_wl = -1.0 / np.maximum(_MJMINVAL, 0.5 * (1.0 - self.lmin))
+        self._inv_wr = 1.0 / np.maximum(_MJMINVAL, 0.5 * (self.lmax - 1.0))
+        # Ṡ + Ẇ = 1.25·F·v_s = 1.25·fmax·act·FL·FV·(-min(v, 0)); only v <= 0 matters, where
+        # FV = max(V + 1, 0)².
+        self._neg_power_coef = -(1.0 + SHORTENING_COEF) * self.fmax
+        # Recruitment by the half-angle tangent τ = tan(πx/4):
+        # sin(πx/2) = 2τ/(1+τ²), 1 - cos(πx/2) = 2τ²/(1+τ²), so
+        # c_s·sin + c_f·(1 - cos) = 2c_f + (2c_s·τ - 2c_f)/(1 + τ²).
+        self._A_s = 2.0 * m * ACTIVATION_SLOW * r
+        self._A_f = 2.0 * m * ACTIVATION_FAST * (1.0 - r)
+        self._A_f_sum = float(self._A_f.sum())
+        self._M_s = 2.0 * m * MAINTENANCE_SLOW * r
+        self._M_f = 2.0 * m * MAINTENANCE_FAST * (1.0 - r)
+        self._ones = np.ones(n)
         self._inv_body_mass = 1.0 / self.body_mass
+        self._fast = self.lengthening_heat_coef == 0.0 and not self.count_negative_work
 
     # -- construction from a compiled MuJoCo model -------------------------------------------
 
     @classmethod
-    def from_mujoco(cls, model, body_mass=None, **kwargs):
+    def from_mujoco(
+        cls, model, body_mass=None, slow_twitch_fraction=0.5, basal_rate=BASAL_RATE, **kwargs
+    ):
         """Build from a compiled ``mujoco.MjModel`` (duck-typed; ``mujoco`` is not imported).
 
-        Uses the actuators with muscle gain (``gaintype == mjGAIN_MUSCLE``), reading
-        ``actuator_gainprm`` = (range0, range1, force, scale, lmin, lmax, vmax, fpmax, fvmax),
-        ``actuator_lengthrange`` and, where ``force < 0``, ``force = scale / actuator_acc0`` as
-        MuJoCo does.  ``body_mass`` defaults to ``sum(model.body_mass)``.  The result's
+        Takes the actuators with muscle gain (``gaintype == mjGAIN_MUSCLE``), reading
+        ``actuator_gainprm`` = (range0, range1, force, scale, lmin, lmax, vmax, fpmax, fvmax) and
+        ``actuator_lengthrange``; where ``force < 0`` the peak force is ``scale / actuator_acc0``
+        as in MuJoCo.  ``actuator_dynprm`` (activation time constants) is not needed.
+        ``body_mass`` defaults to ``sum(model.body_mass)`` (kg); ``slow_twitch_fraction`` and
+        ``basal_rate`` (W/kg) become the constructor's ``slow_twitch`` and ``basal``.  The result's
         ``actuator_ids`` index ``data.ctrl`` / ``actuator_length`` / ``actuator_velocity``, and
         ``act_ids`` index ``data.act``.  Extra keyword arguments go to the constructor.
         """
@@ -435,15 +481,17 @@ class MuscleEnergyModel:
         force = prm[:, 2].copy()
         neg = force < 0.0
         if np.any(neg):
-            acc0 = np.asarray(model.actuator_acc0, dtype=float)[ids]
+            acc0 = np.asarray(model.actuator_acc0, dtype=float).reshape(-1)[ids]
             force[neg] = prm[neg, 3] / np.maximum(_MJMINVAL, acc0[neg])
-        lr = np.asarray(model.actuator_lengthrange, dtype=float)[ids]
-        if np.any(lr[:, 1] - lr[:, 0] <= 0.0):
-            bad = ids[lr[:, 1] - lr[:, 0] <= 0.0]
-            raise ValueError(f"muscle actuators {bad.tolist()} have an empty lengthrange")
+        lr = np.asarray(model.actuator_lengthrange, dtype=float).reshape(-1, 2)[ids]
+        empty = ~(lr[:, 1] > lr[:, 0])
+        if np.any(empty):
+            raise ValueError(f"muscle actuators {ids[empty].tolist()} have an empty lengthrange")
         actadr = np.asarray(model.actuator_actadr).reshape(-1)[ids]
         actnum = np.asarray(model.actuator_actnum).reshape(-1)[ids]
-        act_ids = actadr + actnum - 1  # the muscle activation is the actuator's last act state
+        if np.any(actnum < 1):
+            raise ValueError("muscle actuators without an activation state (dyntype none)")
+        act_ids = actadr + actnum - 1  # a muscle's activation is its actuator's last act state
         if body_mass is None:
             body_mass = float(np.sum(model.body_mass))
         return cls(
@@ -455,6 +503,8 @@ class MuscleEnergyModel:
             lmax=prm[:, 5],
             vmax=prm[:, 6],
             fvmax=prm[:, 8],
+            slow_twitch=slow_twitch_fraction,
+            basal=basal_rate,
             actuator_ids=ids,
             act_ids=act_ids,
             **kwargs,
@@ -463,22 +513,23 @@ class MuscleEnergyModel:
     # -- evaluation ---------------------------------------------------------------------------
 
     def fiber_state(self, actuator_length, actuator_velocity):
-        """``(l̃, V)``: normalised length and MuJoCo's velocity ``vel / (L0·vmax)``."""
-        lnorm = np.asarray(actuator_length, dtype=float) * self._inv_L0 + self._l_offset
-        V = np.asarray(actuator_velocity, dtype=float) * self._inv_L0vmax
-        return lnorm, V
+        """``(l̃, ṽ)``: normalised length and velocity (L0/s), as :func:`normalized_fiber_state`."""
+        lnorm, _, vnorm = normalized_fiber_state(
+            actuator_length, actuator_velocity, self.lengthrange, self.range_
+        )
+        return lnorm, vnorm
 
     def active_force(self, act, actuator_length, actuator_velocity):
         """Active fibre tension (N, ``= -gain·act``), shaped ``(..., n_muscles)``."""
-        lnorm, V = self.fiber_state(actuator_length, actuator_velocity)
-        fl = _fl_kernel(lnorm, self._inv_wl, self._inv_wr)
-        fv = _fv_kernel(V, self._y, self._inv_y, self.fvmax)
-        return np.asarray(act, dtype=float) * self.fmax * fl * fv
+        lnorm, vnorm = self.fiber_state(actuator_length, actuator_velocity)
+        return active_fiber_force(
+            act, lnorm, vnorm, self.fmax, self.lmin, self.lmax, self.vmax, self.fvmax
+        )
 
     def terms(self, ctrl, act, actuator_length, actuator_velocity):
-        """Per-muscle terms (W) as in :func:`energy_terms`, from raw MuJoCo quantities."""
-        lnorm, _ = self.fiber_state(actuator_length, actuator_velocity)
-        F = self.active_force(act, actuator_length, actuator_velocity)
+        """Per-muscle power terms (W) as in :func:`energy_terms`, from raw MuJoCo quantities."""
+        lnorm, vnorm = self.fiber_state(actuator_length, actuator_velocity)
+        F = active_fiber_force(act, lnorm, vnorm, self.fmax, self.lmin, self.lmax, self.vmax, self.fvmax)
         return energy_terms(
             ctrl,
             act,
@@ -492,38 +543,69 @@ class MuscleEnergyModel:
         )
 
     def rate(self, ctrl, act, actuator_length, actuator_velocity):
-        """Whole-body metabolic rate (W/kg, basal included), shaped like the leading axes.
+        """Whole-body metabolic rate in W/kg (basal included), shaped like the leading axes.
 
-        Fast path of :func:`metabolic_rate` with precomputed per-muscle constants.
+        Equals :func:`metabolic_rate` on :meth:`terms`' inputs (to rounding).  With the default
+        options every term is >= 0, so the per-muscle clamp cannot act and the sum is taken
+        directly, through algebraically rearranged formulas with precomputed constants.
         """
+        if not self._fast:
+            total = self.terms(ctrl, act, actuator_length, actuator_velocity)["total"]
+            return total.sum(axis=-1) * self._inv_body_mass + self.basal
         ctrl = np.asarray(ctrl, dtype=float)
         act = np.asarray(act, dtype=float)
         vel = np.asarray(actuator_velocity, dtype=float)
-        lnorm = np.asarray(actuator_length, dtype=float) * self._inv_L0 + self._l_offset
 
-        # active fibre tension, MuJoCo's FL·FV
-        fl = _fl_kernel(lnorm, self._inv_wl, self._inv_wr)
-        fv = _fv_kernel(vel * self._inv_L0vmax, self._y, self._inv_y, self.fvmax)
-        F = act * self.fmax * fl * fv
-
-        hu = _HALF_PI * np.clip(ctrl, 0.0, 1.0)
-        ha = _HALF_PI * np.clip(act, 0.0, 1.0)
-        heat = self._cA[0] * np.sin(hu) + self._cA[1] * (1.0 - np.cos(hu))
-        heat += np.interp(lnorm, _G_X, _G_Y) * (
-            self._cM[0] * np.sin(ha) + self._cM[1] * (1.0 - np.cos(ha))
-        )
-        v_s = np.maximum(-vel, 0.0)
-        if self.count_negative_work:
-            heat += (SHORTENING_COEF * F) * v_s - F * vel
-        else:
-            heat += ((1.0 + SHORTENING_COEF) * F) * v_s  # Ṡ + Ẇ
-        if self.lengthening_heat_coef:
-            heat -= (self.lengthening_heat_coef * F) * np.maximum(vel, 0.0)
-        total = np.maximum(heat, 0.0, out=heat)
-        return total.sum(axis=-1) * self._inv_body_mass + self.basal
+        d = np.asarray(actuator_length, dtype=float) * self._inv_L0
+        d += self._d_offset  # l̃ - 1
+        # active force-length
+        p = np.maximum(d * self._neg_inv_wl, d * self._inv_wr)
+        np.minimum(p, 2.0, out=p)
+        e = p - 1.0
+        np.maximum(e, 0.0, out=e)
+        p *= p
+        p *= -0.5
+        p += 1.0
+        e *= e
+        p += e  # FL
+        # shortening heat + positive work: 1.25·fmax·act·FL·FV·v_s
+        nv = np.minimum(vel, 0.0)  # -v_s
+        fv = nv * self._inv_L0vmax
+        fv += 1.0
+        np.maximum(fv, 0.0, out=fv)
+        fv *= fv
+        a0 = np.maximum(act, 0.0)
+        p *= a0
+        p *= fv
+        p *= nv
+        power = np.dot(p, self._neg_power_coef)
+        # activation heat (its constant part summed in _A_f_sum)
+        tu = np.maximum(ctrl, 0.0)
+        np.minimum(tu, 1.0, out=tu)
+        tu *= _QUARTER_PI
+        np.tan(tu, out=tu)
+        den = tu * tu
+        den += 1.0
+        tu *= self._A_s
+        tu -= self._A_f
+        tu /= den
+        # maintenance heat
+        ta = np.minimum(a0, 1.0)
+        ta *= _QUARTER_PI
+        np.tan(ta, out=ta)
+        np.multiply(ta, ta, out=den)
+        den += 1.0
+        ta *= self._M_s
+        ta -= self._M_f
+        ta /= den
+        ta += self._M_f
+        ta *= np.interp(d, _G_X_MINUS_1, _G_Y)
+        ta += tu
+        heat = np.dot(ta, self._ones)
+        return (heat + power + self._A_f_sum) * self._inv_body_mass + self.basal
 
     def __repr__(self):
         return (
-            f"MuscleEnergyModel(n_muscles={self.n_muscles}, body_mass={self.body_mass:g}, "
-            f"muscle_mass={self.muscle_mass.sum():.3g} kg, basal={self.basal:g})"
+            f"MuscleEnergyModel(n_muscles={self.n_muscles}, body_mass={self.body_mass:g} kg, "
+            f"muscle_mass={self.muscle_mass.sum():.3g} kg, basal={self.basal:g} W/kg)"
         )

@@ -47,7 +47,7 @@ from gymnasium import spaces
 
 from freemusco_envs.characters import build_model, load_character
 from freemusco_envs.config import load_env_config
-from freemusco_envs.energy import MuscleEnergyModel
+from freemusco_envs.energy import MuscleEnergyModel, muscle_mass
 from freemusco_envs.goals import Goal, GoalRanges, GoalSampler, goal_vector
 from freemusco_envs.observation import StateLayout, goal_features, heading, posture, read_sim_state, state_features
 
@@ -90,13 +90,10 @@ class LocomotionEnv(gym.Env):
         self.fall_height = cfg["fall_height_fraction"] * self.root_height_nominal
         self.energy_scale = float(cfg["energy_scale"])
         self.reward_weights = {k: float(cfg["reward_weights"][k]) for k in REWARD_TERMS}
-        em = cfg["energy_model"]
-        self.energy_model = MuscleEnergyModel.from_mujoco(
-            m, body_mass=self.body_mass, slow_twitch_fraction=em["slow_twitch_fraction"], basal_rate=em["basal_rate"]
-        )
-
         self._pose_qpos_adr = np.array([m.joint(n).qposadr[0] for n in self.spec_character.pose_joints])
         self._rest_qpos = self.spec_character.rest_qpos(m)
+        self._scratch = mujoco.MjData(m)
+        self.energy_model = self._make_energy_model(cfg["energy_model"])
         self.rest_pose = self._rest_qpos[self._pose_qpos_adr].copy()
         jnt_ids = [m.joint(n).id for n in self.spec_character.pose_joints]
         self.goal_ranges_obj = GoalRanges(
@@ -115,7 +112,6 @@ class LocomotionEnv(gym.Env):
             pose_noise=gs["pose_noise"],
             pose_noise_joints=tuple(gs["pose_noise_joints"]),
         )
-        self._scratch = mujoco.MjData(m)
         self.rest_posture = self.posture_of_pose(self.rest_pose)
 
         self.effector_names = [e.name for e in self.spec_character.end_effectors]
@@ -143,6 +139,22 @@ class LocomotionEnv(gym.Env):
         self._steps = 0
         self._low_steps = 0
         self._sim_state = read_sim_state(m, self.data)
+
+    def _make_energy_model(self, em: dict[str, Any]) -> MuscleEnergyModel:
+        # Muscle mass m = rho*F*L_opt/sigma needs a physiological optimal fibre length. MuJoCo's own
+        # L0 spans the whole sampled length range (often 0.3-0.9 m, i.e. 2-3x the body's muscle
+        # mass), so L_opt is estimated as a fraction of the rest-pose muscle-tendon length.
+        d = self._scratch
+        d.qpos[:] = self._rest_qpos
+        mujoco.mj_forward(self.model, d)
+        model = MuscleEnergyModel.from_mujoco(self.model, body_mass=self.body_mass)
+        l_opt = np.minimum(em["fiber_length_fraction"] * d.actuator_length[model.actuator_ids],
+                           model.optimal_fiber_length)
+        masses = muscle_mass(model.fmax, l_opt)
+        return MuscleEnergyModel.from_mujoco(
+            self.model, body_mass=self.body_mass, slow_twitch_fraction=em["slow_twitch_fraction"],
+            basal_rate=em["basal_rate"], muscle_mass_kg=masses,
+        )
 
     # ------------------------------------------------------------------ goals
     @property

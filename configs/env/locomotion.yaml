@@ -30,6 +30,7 @@ default:
   energy_model:
     slow_twitch_fraction: 0.5
     basal_rate: 1.2          # W/kg
+    fiber_length_fraction: 0.25 # optimal fibre length / rest muscle-tendon length (muscle mass)
 humanoid: {}
 chimanoid:
   fall_height_fraction: 0.5

@@ -1,0 +1,6 @@
+# ostrich: the CPU defaults with this character's env.
+base: default.yaml
+
+env:
+  id: FreeMusco/Ostrich-v0
+  character: ostrich

@@ -1,0 +1,130 @@
+"""Training configs: YAML files with ``base:`` inheritance, checked against ``default.yaml``.
+
+``load_config(path)`` reads ``path``, recursively merges it onto its ``base`` file(s) (a name or a
+list, relative to the file's folder) and finally onto ``configs/latent/default.yaml``, which
+lists every valid key: an unknown key anywhere is a ``ConfigError`` naming its dotted path.
+``overrides`` (``{"policy.lr": 1e-4}`` or nested dicts) are applied last with the same check.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+DEFAULT_PATH = Path(__file__).resolve().parents[1] / "configs" / "latent" / "default.yaml"
+FREE_FORM = {"env.kwargs"}  # mappings whose keys are not checked
+
+
+class ConfigError(ValueError):
+    """An invalid training config (unknown key, bad value, base cycle)."""
+
+
+def _read(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}")
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    return data
+
+
+def merge(base: Mapping[str, Any], override: Mapping[str, Any], where: str = "", strict: bool = True) -> dict[str, Any]:
+    """Recursive merge of ``override`` onto a copy of ``base``; with ``strict`` unknown keys raise."""
+    out = copy.deepcopy(dict(base))
+    for key, value in override.items():
+        path = f"{where}.{key}" if where else str(key)
+        if key not in out:
+            if strict and where not in FREE_FORM:
+                valid = ", ".join(sorted(map(str, out))) or "(none)"
+                raise ConfigError(f"unknown config key '{path}' (valid keys here: {valid})")
+            out[key] = copy.deepcopy(value)
+        elif isinstance(out[key], dict) and isinstance(value, Mapping):
+            out[key] = merge(out[key], value, path, strict)
+        elif isinstance(out[key], dict) and value is not None and path not in FREE_FORM:
+            raise ConfigError(f"config key '{path}' must be a mapping, got {value!r}")
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _resolve(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
+    path = path.resolve()
+    if path in seen:
+        raise ConfigError(f"config base cycle: {' -> '.join(map(str, (*seen, path)))}")
+    data = _read(path)
+    bases = data.pop("base", None)
+    if bases is None:
+        return data
+    merged: dict[str, Any] = {}
+    for b in [bases] if isinstance(bases, str) else list(bases):
+        merged = merge(merged, _resolve(path.parent / b, (*seen, path)), strict=False)
+    return merge(merged, data, strict=False)
+
+
+def _unflatten(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in overrides.items():
+        node = out
+        parts = str(key).split(".")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    return out
+
+
+def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The full config: ``default.yaml`` <- ``path`` (with its bases) <- ``overrides``."""
+    cfg = _read(DEFAULT_PATH)
+    cfg.pop("base", None)
+    if path is not None:
+        cfg = merge(cfg, _resolve(Path(path), ()))
+    if overrides:
+        cfg = merge(cfg, _unflatten(overrides))
+    validate(cfg)
+    return cfg
+
+
+def parse_set(items: list[str]) -> dict[str, Any]:
+    """``["policy.lr=1e-4", "networks.hidden=64"]`` -> ``{"policy.lr": 1e-4, ...}`` (YAML values;
+    numbers with exponents are read as floats)."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--set expects key=value, got '{item}'")
+        key, raw = item.split("=", 1)
+        value = yaml.safe_load(raw)
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        out[key.strip()] = value
+    return out
+
+
+def validate(cfg: Mapping[str, Any]) -> None:
+    """Value checks that a merge cannot express."""
+    forms = ("averaged", "step")
+    for name, term in cfg["objective"]["terms"].items():
+        if set(term) != {"weight", "form"}:
+            raise ConfigError(f"objective.terms.{name} needs exactly 'weight' and 'form', got {sorted(term)}")
+        if term["form"] not in forms:
+            raise ConfigError(f"objective.terms.{name}.form must be one of {forms}, got '{term['form']}'")
+    if cfg["device"] not in ("cpu", "cuda") and not str(cfg["device"]).startswith("cuda:"):
+        raise ConfigError(f"device must be cpu or cuda, got '{cfg['device']}'")
+    positive = ["world_model.rollout", "world_model.batch", "policy.horizon", "policy.batch",
+                "collection.steps_per_iteration", "collection.num_envs", "collection.num_workers", "buffer.capacity"]
+    for key in positive:
+        node: Any = cfg
+        for p in key.split("."):
+            node = node[p]
+        if not isinstance(node, int) or node < 1:
+            raise ConfigError(f"{key} must be a positive integer, got {node!r}")
+    for key in ("world_model.lr", "policy.lr"):
+        a, b = key.split(".")
+        if not isinstance(cfg[a][b], (int, float)):
+            raise ConfigError(f"{key} must be a number, got {cfg[a][b]!r} (write exponents as !!float 1e-4)")

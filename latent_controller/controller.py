@@ -1,0 +1,363 @@
+"""``LatentController``: prior, posterior and decoder with their normalisers, plus checkpoints.
+
+Numpy API (inference, no grad, float32 out; single ``(D,)`` or batched ``(B, D)`` inputs):
+
+* ``encode(obs) -> z`` unit-norm latent, deterministic (``mu_prior + delta_mu``);
+* ``decode(state, z) -> excitations`` (``state`` = the observation's state features);
+* ``act(obs) -> excitations`` = ``decode(state, encode(obs))``.
+
+Torch API (training): :meth:`policy_step` (posterior + decoder, differentiable) and
+:meth:`explore` (stochastic latent from the prior or posterior, used for collection).
+
+A checkpoint records ``format_version``, the character name, the spec's content hash, the
+layout, the config and the network states; :meth:`check_env` refuses an env of another character,
+spec or layout with a ``ValueError`` that names the mismatch.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from torch import nn
+
+from freemusco_envs.observation import StateLayout
+from latent_controller.threads import blas_threads
+from latent_controller.networks import MoEDecoder, Posterior, Prior, RunningNorm, kl_divergence, normalize_latent
+
+FORMAT_VERSION = 1
+
+NETWORK_DEFAULTS: dict[str, Any] = {
+    "latent_dim": 64,
+    "sigma": 0.3,
+    "hidden": 256,
+    "prior_layers": 3,
+    "posterior_layers": 3,
+    "decoder_layers": 3,
+    "experts": 6,
+    "gate_hidden": 64,
+    "gate_layers": 2,
+    "min_std": 0.01,
+    "latent_eps": 1e-6,
+    "initial_excitation": None,
+}
+
+
+def character_spec(env: Any) -> Any:
+    """The env's CharacterSpec (``spec_character``, or ``spec`` when that has a content hash)."""
+    u = env.unwrapped
+    spec = getattr(u, "spec_character", None)
+    if spec is None and hasattr(getattr(u, "spec", None), "content_hash"):
+        spec = u.spec
+    return spec
+
+
+def env_metadata(env: Any) -> dict[str, Any]:
+    """What a controller must agree on with an env (name, spec hash, layout, dims, timing)."""
+    u = env.unwrapped
+    spec = character_spec(env)
+    layout: StateLayout = u.layout
+    return {
+        "character": str(u.character_name),
+        "spec_hash": None if spec is None else str(spec.content_hash),
+        "layout": {"n_bodies": int(layout.n_bodies), "n_muscles": int(layout.n_muscles)},
+        "state_dim": int(u.state_dim),
+        "goal_dim": int(u.goal_dim),
+        "action_dim": int(np.prod(env.action_space.shape)),
+        "dt": float(u.dt),
+        "energy_scale": float(u.energy_scale),
+        "target_height": float(u.target_height),
+    }
+
+
+def _np_elu(x: np.ndarray) -> np.ndarray:
+    return np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
+
+
+class _NumpyInference:
+    """Float32 numpy copy of the inference path for single observations and small batches:
+    torch's per-op overhead dominates there, numpy's GEMV does not have it (~3x faster)."""
+
+    def __init__(self, ctrl: "LatentController") -> None:
+        f = lambda t: t.detach().cpu().numpy().astype(np.float32, copy=True)  # noqa: E731
+        self.sd = ctrl.state_dim
+        self.eps = ctrl.latent_eps
+        self.s_mean, self.s_std, self.s_clip = f(ctrl.state_norm.mean), f(ctrl.state_norm.std), ctrl.state_norm.clip
+        self.g_mean, self.g_std, self.g_clip = f(ctrl.goal_norm.mean), f(ctrl.goal_norm.std), ctrl.goal_norm.clip
+
+        def seq(net: nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
+            return [(f(m.weight).T.copy(), f(m.bias)) for m in net if isinstance(m, nn.Linear)]
+
+        self.prior = seq(ctrl.prior.net)
+        self.post = seq(ctrl.posterior.net)
+        self.gate = seq(ctrl.decoder.gate)
+        self.experts = [(f(l.weight), f(l.bias), l.n_experts, l.out_dim) for l in [*ctrl.decoder.layers, ctrl.decoder.out]]
+
+    @staticmethod
+    def _mlp(x: np.ndarray, layers: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        for i, (w, b) in enumerate(layers):
+            x = x @ w + b
+            if i < len(layers) - 1:
+                x = _np_elu(x)
+        return x
+
+    def norm_state(self, s: np.ndarray) -> np.ndarray:
+        return np.clip((s - self.s_mean) / self.s_std, -self.s_clip, self.s_clip)
+
+    def encode(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = self.norm_state(obs[:, : self.sd])
+        g = np.clip((obs[:, self.sd :] - self.g_mean) / self.g_std, -self.g_clip, self.g_clip)
+        z = self._mlp(s, self.prior) + self._mlp(np.concatenate([s, g], 1), self.post)
+        z = z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), self.eps)
+        return s, z
+
+    def decode(self, s: np.ndarray, z: np.ndarray) -> np.ndarray:
+        gate = self._mlp(np.concatenate([s, z], 1), self.gate)
+        gate = np.exp(gate - gate.max(1, keepdims=True))
+        gate /= gate.sum(1, keepdims=True)
+        h = s
+        last = len(self.experts) - 1
+        for i, (w, b, ne, od) in enumerate(self.experts):
+            y = (np.concatenate([h, z], 1) @ w).reshape(-1, ne, od) + b
+            h = np.einsum("be,beo->bo", gate, y)
+            h = _np_elu(h) if i < last else 1.0 / (1.0 + np.exp(-h))
+        return h.astype(np.float32, copy=False)
+
+
+class LatentController(nn.Module):
+    """Latent skill controller (prior ``p(z|s)``, posterior ``q(z|s,g)``, MoE decoder ``pi(a|s,z)``)
+    for one character; see the module docstring for the API."""
+
+    def __init__(self, meta: Mapping[str, Any], network_config: Mapping[str, Any] | None = None,
+                 config: Mapping[str, Any] | None = None) -> None:
+        super().__init__()
+        cfg = dict(NETWORK_DEFAULTS)
+        unknown = set(network_config or {}) - set(cfg)
+        if unknown:
+            raise ValueError(f"networks config: unknown key(s) {sorted(unknown)} (valid: {sorted(cfg)})")
+        cfg.update(network_config or {})
+        self.meta = dict(meta)
+        self.network_config = cfg
+        self.config = copy.deepcopy(dict(config)) if config is not None else {}
+        self.layout = StateLayout(**self.meta["layout"])
+        if self.layout.state_dim != self.meta["state_dim"] or self.layout.goal_dim != self.meta["goal_dim"]:
+            raise ValueError(
+                f"layout {self.meta['layout']} implies state_dim {self.layout.state_dim} / goal_dim "
+                f"{self.layout.goal_dim}, metadata says {self.meta['state_dim']} / {self.meta['goal_dim']}"
+            )
+        sd, gd, ad = self.layout.state_dim, self.layout.goal_dim, int(self.meta["action_dim"])
+        ld, h = int(cfg["latent_dim"]), int(cfg["hidden"])
+        self.sigma = float(cfg["sigma"])
+        self.latent_eps = float(cfg["latent_eps"])
+        self.state_norm = RunningNorm(sd, min_std=cfg["min_std"])
+        self.goal_norm = RunningNorm(gd, min_std=cfg["min_std"])
+        self.prior = Prior(sd, ld, h, int(cfg["prior_layers"]))
+        self.posterior = Posterior(sd, gd, ld, h, int(cfg["posterior_layers"]))
+        self.decoder = MoEDecoder(sd, ld, ad, h, int(cfg["decoder_layers"]), int(cfg["experts"]),
+                                  int(cfg["gate_hidden"]), int(cfg["gate_layers"]), cfg["initial_excitation"])
+        self.bf16 = False  # bfloat16 autocast of the MLPs in policy_step (training only)
+        self.numpy_max_batch = 4  # numpy inference path for CPU batches up to this size (faster below ~8)
+        self._np: _NumpyInference | None = None
+        self._np_key: tuple[int, ...] | None = None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def state_dim(self) -> int:
+        return self.layout.state_dim
+
+    @property
+    def goal_dim(self) -> int:
+        return self.layout.goal_dim
+
+    @property
+    def latent_dim(self) -> int:
+        return int(self.network_config["latent_dim"])
+
+    @property
+    def action_dim(self) -> int:
+        return int(self.meta["action_dim"])
+
+    @property
+    def character(self) -> str:
+        return str(self.meta["character"])
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_env(cls, env: Any, config: Mapping[str, Any] | None = None) -> "LatentController":
+        """Build for ``env``; ``config`` is a full training config (its ``networks`` block is used)
+        or just a networks block."""
+        config = dict(config or {})
+        full = "networks" in config
+        meta = env_metadata(env)
+        meta["env_id"] = getattr(getattr(env.unwrapped, "spec", None), "id", None)
+        return cls(meta, config["networks"] if full else config, config if full else None)
+
+    def check_env(self, env: Any) -> None:
+        """Raise ``ValueError`` naming the first mismatch between this controller and ``env``."""
+        other = env_metadata(env)
+        me = self.meta
+        if other["character"] != me["character"]:
+            raise ValueError(
+                f"controller was trained for character '{me['character']}' but the env is '{other['character']}'"
+            )
+        if me.get("spec_hash") and other["spec_hash"] and other["spec_hash"] != me["spec_hash"]:
+            raise ValueError(
+                f"character '{me['character']}' spec changed: controller has spec hash {me['spec_hash'][:12]}…, "
+                f"env has {other['spec_hash'][:12]}…"
+            )
+        for key in ("layout", "state_dim", "goal_dim", "action_dim"):
+            if other[key] != me[key]:
+                raise ValueError(f"controller {key} {me[key]} does not match the env's {other[key]}")
+
+    # ------------------------------------------------------------------ torch API
+    def normalize_inputs(self, state_f: torch.Tensor, goal_f: torch.Tensor | None = None):
+        s = self.state_norm(state_f)
+        return s, (None if goal_f is None else self.goal_norm(goal_f))
+
+    def policy_step(self, state_f: torch.Tensor, goal_f: torch.Tensor, sample: bool = True):
+        """Differentiable posterior + decoder step: returns ``(action, kl per sample)``."""
+        with torch.autocast(state_f.device.type, dtype=torch.bfloat16, enabled=self.bf16):
+            s, g = self.normalize_inputs(state_f, goal_f)
+            mu = self.prior(s)
+            dmu = self.posterior(s, g)
+            z = mu + dmu
+            if sample:
+                z = z + self.sigma * torch.randn_like(z)
+            a = self.decoder(s, normalize_latent(z, self.latent_eps))
+        return a.float(), kl_divergence(dmu.float(), self.sigma)
+
+    @torch.no_grad()
+    def explore(self, state_f: torch.Tensor, goal_f: torch.Tensor, use_prior: torch.Tensor) -> torch.Tensor:
+        """Stochastic excitations for collection: ``z ~ p(z|s)`` where ``use_prior`` else ``q(z|s,g)``."""
+        s, g = self.normalize_inputs(state_f, goal_f)
+        mu = self.prior(s)
+        dmu = self.posterior(s, g) * (~use_prior).unsqueeze(-1).to(mu.dtype)
+        z = mu + dmu + self.sigma * torch.randn_like(mu)
+        return self.decoder(s, normalize_latent(z, self.latent_eps))
+
+    # ------------------------------------------------------------------ numpy API
+    def _numpy_path(self, batch: int) -> _NumpyInference | None:
+        """The numpy inference copy, rebuilt whenever a parameter or statistic changed."""
+        if batch > self.numpy_max_batch or self.state_norm.mean.device.type != "cpu" or blas_threads() != 1:
+            return None  # multi-threaded OpenBLAS is slower than torch here: see threads.limit_threads
+        key = tuple(t._version for t in (*self.parameters(), *self.buffers()))
+        if self._np is None or key != self._np_key:
+            self._np = _NumpyInference(self)
+            self._np_key = key
+        return self._np
+
+    def _array(self, x: np.ndarray, dim: int, what: str) -> tuple[np.ndarray, bool]:
+        x = np.asarray(x, dtype=np.float32)
+        if x.ndim not in (1, 2) or x.shape[-1] != dim:
+            raise ValueError(f"{what} must have shape ({dim},) or (B, {dim}), got {x.shape}")
+        return (x[None] if x.ndim == 1 else x), x.ndim == 1
+
+    def _tensor(self, x: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(x)).to(self.state_norm.mean.device)
+
+    @staticmethod
+    def _out(a: np.ndarray | torch.Tensor, single: bool) -> np.ndarray:
+        if isinstance(a, torch.Tensor):
+            a = a.detach().cpu().numpy()
+        return a[0] if single else a
+
+    def _encode_t(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        sd = self.state_dim
+        s, g = self.normalize_inputs(obs[:, :sd], obs[:, sd:])
+        z = self.prior(s) + self.posterior(s, g)
+        return s, normalize_latent(z, self.latent_eps)
+
+    @torch.inference_mode()
+    def encode(self, obs: np.ndarray) -> np.ndarray:
+        """Observation(s) (state + goal features) -> deterministic unit-norm latent(s)."""
+        x, single = self._array(obs, self.state_dim + self.goal_dim, "obs")
+        fast = self._numpy_path(len(x))
+        z = fast.encode(x)[1] if fast is not None else self._encode_t(self._tensor(x))[1]
+        return self._out(z, single)
+
+    @torch.inference_mode()
+    def decode(self, state: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """State features and latent(s) -> excitations in [0, 1]. ``z`` is projected onto the unit
+        sphere here, so any non-zero latent (e.g. from a task policy) is valid."""
+        s, single = self._array(state, self.state_dim, "state")
+        zz, zsingle = self._array(z, self.latent_dim, "z")
+        if single != zsingle:
+            raise ValueError("state and z must both be single vectors or both be batches")
+        fast = self._numpy_path(len(s))
+        if fast is not None:
+            zz = zz / np.maximum(np.linalg.norm(zz, axis=1, keepdims=True), self.latent_eps)
+            return self._out(fast.decode(fast.norm_state(s), zz), single)
+        a = self.decoder(self.state_norm(self._tensor(s)), normalize_latent(self._tensor(zz), self.latent_eps))
+        return self._out(a, single)
+
+    @torch.inference_mode()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Observation(s) -> excitations in [0, 1] (deterministic encoder, then the decoder)."""
+        x, single = self._array(obs, self.state_dim + self.goal_dim, "obs")
+        fast = self._numpy_path(len(x))
+        if fast is not None:
+            return self._out(fast.decode(*fast.encode(x)), single)
+        s, z = self._encode_t(self._tensor(x))
+        return self._out(self.decoder(s, z), single)
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint(self) -> dict[str, Any]:
+        """Everything needed to rebuild this controller (plain types + tensors only)."""
+        return {
+            "format_version": FORMAT_VERSION,
+            "kind": "freemusco.latent_controller",
+            "character": self.meta["character"],
+            "spec_hash": self.meta.get("spec_hash"),
+            "layout": dict(self.meta["layout"]),
+            "meta": dict(self.meta),
+            "network_config": dict(self.network_config),
+            "config": copy.deepcopy(self.config),
+            "networks": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
+        }
+
+    def save(self, path: str | os.PathLike, extra: Mapping[str, Any] | None = None) -> None:
+        """Write the checkpoint atomically (temporary file, then ``os.replace``)."""
+        data = self.checkpoint()
+        if extra:
+            data.update(extra)
+        atomic_save(data, path)
+
+    @classmethod
+    def from_checkpoint(cls, data: Mapping[str, Any], map_location: str | torch.device = "cpu") -> "LatentController":
+        if data.get("kind") != "freemusco.latent_controller":
+            raise ValueError("not a FreeMusco latent controller checkpoint")
+        if data.get("format_version") != FORMAT_VERSION:
+            raise ValueError(
+                f"checkpoint format_version {data.get('format_version')} is not supported (this code reads {FORMAT_VERSION})"
+            )
+        ctrl = cls(data["meta"], data["network_config"], data.get("config"))
+        ctrl.load_state_dict(data["networks"])
+        ctrl.to(map_location)
+        ctrl.eval()
+        return ctrl
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, map_location: str | torch.device = "cpu", env: Any = None) -> "LatentController":
+        """Load a controller (or training) checkpoint; with ``env``, also :meth:`check_env` it."""
+        data = torch.load(path, map_location=map_location, weights_only=True)
+        ctrl = cls.from_checkpoint(data, map_location)
+        if env is not None:
+            ctrl.check_env(env)
+        return ctrl
+
+
+def atomic_save(obj: Any, path: str | os.PathLike) -> None:
+    """``torch.save`` to a temporary file beside ``path``, then atomically replace ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()

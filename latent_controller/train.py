@@ -1,0 +1,201 @@
+"""Command line: train a latent controller.
+
+    python -m latent_controller.train --config configs/latent/humanoid.yaml --out runs/humanoid \
+        [--iterations N] [--hours H] [--resume] [--seed S] [--device cpu|cuda] [--num-workers W] \
+        [--set policy.lr=1e-4 --set networks.hidden=128 ...]
+
+Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-every-minutes`` and
+at the end, ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
+``LatentController.load("OUT/latest.pt")`` loads the controller.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import yaml
+
+from latent_controller.config import load_config, parse_set
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m latent_controller.train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", default=None, help="YAML config (configs/latent/<character>.yaml); default: default.yaml")
+    p.add_argument("--out", required=True, help="output folder (checkpoint, logs)")
+    p.add_argument("--iterations", type=int, default=None, help="stop after this many iterations in total")
+    p.add_argument("--hours", type=float, default=None, help="stop cleanly before this wall-clock budget")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--device", default=None, help="cpu | cuda")
+    p.add_argument("--num-workers", type=int, default=None, help="env worker processes (1 = in-process)")
+    p.add_argument("--save-every-minutes", type=float, default=None)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
+    return p
+
+
+class _MetricsLog:
+    """metrics.jsonl + metrics.csv (+ TensorBoard) writer with a fixed column order."""
+
+    def __init__(self, out: Path, keys: list[str], tensorboard: bool) -> None:
+        self.keys = keys
+        self.jsonl = open(out / "metrics.jsonl", "a")
+        path = out / "metrics.csv"
+        if path.exists():
+            with open(path) as f:
+                header = f.readline().strip().split(",")
+            if header != keys:  # columns changed: keep the old file, start a new one
+                path = out / f"metrics_{int(time.time())}.csv"
+        new = not path.exists()
+        self.csv_file = open(path, "a", newline="")
+        self.csv = csv.writer(self.csv_file)
+        if new:
+            self.csv.writerow(keys)
+        self.tb = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.tb = SummaryWriter(str(out / "tb"))
+
+    def write(self, m: dict[str, float]) -> None:
+        self.jsonl.write(json.dumps({k: (None if math.isnan(v) else v) for k, v in m.items()}) + "\n")
+        self.csv.writerow([m[k] for k in self.keys])
+        if self.tb is not None:
+            step = int(m["iteration"])
+            for k, v in m.items():
+                if k != "iteration" and not math.isnan(v):
+                    self.tb.add_scalar(k, v, step)
+
+    def flush(self) -> None:
+        self.jsonl.flush()
+        self.csv_file.flush()
+        if self.tb is not None:
+            self.tb.flush()
+
+    def close(self) -> None:
+        self.flush()
+        self.jsonl.close()
+        self.csv_file.close()
+        if self.tb is not None:
+            self.tb.close()
+
+
+def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
+    """Run training; returns a summary (iterations, mean stage times, last metrics, checkpoint)."""
+    args = build_parser().parse_args(argv)
+    out = Path(args.out)
+    ckpt = out / "latest.pt"
+    overrides = parse_set(args.set)
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if args.device is not None:
+        overrides["device"] = args.device
+    if args.num_workers is not None:
+        overrides["collection.num_workers"] = args.num_workers
+    if args.save_every_minutes is not None:
+        overrides["logging.save_every_minutes"] = args.save_every_minutes
+    if args.resume and args.config is None and (out / "config.yaml").exists():
+        config_path: Path | None = out / "config.yaml"  # resume with the run's own config
+    else:
+        config_path = Path(args.config) if args.config else None
+    cfg = load_config(config_path, overrides)
+    if args.resume and not ckpt.exists():
+        raise SystemExit(f"--resume: no checkpoint at {ckpt}")
+    if not args.resume and ckpt.exists():
+        raise SystemExit(f"{ckpt} exists: pass --resume to continue it, or choose another --out")
+
+    from latent_controller.trainer import Trainer  # heavy imports after argument checks
+
+    out.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(cfg)
+    if args.resume:
+        trainer.load(str(ckpt))
+    with open(out / "config.yaml", "w") as f:
+        yaml.safe_dump(cfg, f, sort_keys=False)
+
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):  # first signal: finish the iteration, save, exit
+        if stop["signal"] is not None:
+            raise KeyboardInterrupt
+        stop["signal"] = signal.Signals(signum).name
+
+    old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    log = _MetricsLog(out, trainer.metric_keys(), bool(cfg["logging"]["tensorboard"]))
+    save_every = float(cfg["logging"]["save_every_minutes"]) * 60.0
+    print_every = max(1, int(cfg["logging"]["print_every"]))
+    start_iter = trainer.iteration
+    target = args.iterations
+    deadline = None if args.hours is None else time.monotonic() + args.hours * 3600.0
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None if target is None else max(0, target - start_iter), desc="train", dynamic_ncols=True,
+                   file=sys.stderr)
+    totals = {"time/collect": 0.0, "time/world_model": 0.0, "time/policy": 0.0, "time/total": 0.0}
+    last: dict[str, float] = {}
+    last_save = time.monotonic()
+    reason = "iterations"
+    try:
+        while target is None or trainer.iteration < target:
+            if stop["signal"]:
+                reason = stop["signal"]
+                break
+            if deadline is not None:
+                per_iter = last.get("time/total", 0.0)
+                if time.monotonic() + per_iter > deadline:
+                    reason = "hours"
+                    break
+            last = trainer.train_iteration()
+            log.write(last)
+            for k in totals:
+                totals[k] += last[k]
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(obj=f"{last['policy/objective']:.3f}", fall=f"{last['collect/fall_rate']:.2f}",
+                                spd_err=f"{last['collect/speed_error']:.2f}", wm=f"{last['wm/loss']:.3f}",
+                                refresh=False)
+            elif trainer.iteration % print_every == 0:
+                print(f"it {trainer.iteration}: obj {last['policy/objective']:.4f} fall {last['collect/fall_rate']:.2f} "
+                      f"speed_err {last['collect/speed_error']:.3f} wm {last['wm/loss']:.4f} "
+                      f"({last['time/total']:.2f}s)", flush=True)
+            if time.monotonic() - last_save >= save_every:
+                trainer.save(str(ckpt))
+                log.flush()
+                last_save = time.monotonic()
+        if target is None and deadline is None and not stop["signal"]:
+            reason = "done"
+    except KeyboardInterrupt:
+        reason = "interrupted"
+    finally:
+        trainer.save(str(ckpt))
+        log.close()
+        if bar is not None:
+            bar.close()
+        trainer.close()
+        for s, h in old_handlers.items():
+            signal.signal(s, h)
+    n = trainer.iteration - start_iter
+    means = {k: v / max(n, 1) for k, v in totals.items()}
+    print(
+        f"stopped ({reason}) at iteration {trainer.iteration} after {n} iterations; mean s/iter: "
+        f"collect {means['time/collect']:.2f}, world model {means['time/world_model']:.2f}, "
+        f"policy {means['time/policy']:.2f}, total {means['time/total']:.2f}; checkpoint {ckpt}",
+        flush=True,
+    )
+    return {"iterations": n, "iteration": trainer.iteration, "reason": reason, "mean_times": means,
+            "last": last, "checkpoint": str(ckpt)}
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,312 @@
+"""Model-based training of the latent controller (ControlVAE / FreeMusco recipe).
+
+Each iteration has three stages:
+
+1. **collect** ``collection.steps_per_iteration`` transitions in the real simulator with the
+   current controller (posterior or prior, plus action noise) into the replay buffer;
+2. **world model**: ``world_model.minibatches`` RAdam steps on k-step open-loop rollouts of
+   recorded windows;
+3. **policy**: ``policy.minibatches`` RAdam steps of the locomotion objective on rollouts of
+   ``policy.horizon`` steps through the (frozen, but differentiated) world model from buffer start
+   states, under freshly sampled goals.
+
+:class:`Trainer` holds everything; ``latent_controller.train`` is the command line around it.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import random
+import time
+from typing import Any, Mapping
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import freemusco_envs  # noqa: F401  (registers the env ids)
+from latent_controller import state_features as sf
+from latent_controller.buffer import ReplayBuffer
+from latent_controller.collector import VectorEnvCollector
+from latent_controller.controller import LatentController, env_metadata
+from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
+from latent_controller.threads import limit_threads
+from latent_controller.world_model import GROUPS, WorldModel
+
+TRAIN_FORMAT_VERSION = 1
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)
+
+
+class Trainer:
+    """Holds the controller, world model, buffer, collector and optimisers of one training run."""
+
+    def __init__(self, config: Mapping[str, Any], num_workers: int | None = None, device: str | None = None) -> None:
+        self.config = cfg = copy.deepcopy(dict(config))
+        if num_workers is not None:
+            cfg["collection"]["num_workers"] = int(num_workers)
+        if device is not None:
+            cfg["device"] = device
+        limit_threads(int(cfg["torch_threads"]))
+        seed = int(cfg["seed"])
+        seed_everything(seed)
+        self.rng = np.random.default_rng(seed)
+        self.device = torch.device(cfg["device"])
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise RuntimeError("device cuda requested but torch.cuda.is_available() is False")
+
+        env_cfg = cfg["env"]
+        env = gym.make(env_cfg["id"], **env_cfg["kwargs"])
+        try:
+            u = env.unwrapped
+            if u.character_name != env_cfg["character"]:
+                raise ValueError(
+                    f"config env.character is '{env_cfg['character']}' but {env_cfg['id']} builds '{u.character_name}'"
+                )
+            self.meta = env_metadata(env)
+            self.layout = u.layout
+            self.rest_posture = np.asarray(u.rest_posture, dtype=np.float64).copy()
+            ranges = u.goal_ranges
+            self.controller = LatentController.from_env(env, cfg)
+        finally:
+            env.close()
+        g = cfg["goals"]
+        self.speed_range = tuple(g["speed"] if g["speed"] is not None else ranges["speed"])
+        self.energy_range = tuple(g["energy"] if g["energy"] is not None else ranges["energy"])
+        self.energy_scale = self.meta["energy_scale"]
+        self.target_height = self.meta["target_height"]
+
+        wm = cfg["world_model"]
+        self.world_model = WorldModel(self.layout, self.meta["dt"], self.energy_scale, int(wm["hidden"]),
+                                      int(wm["layers"]), min_std=float(wm["min_std"]))
+        self.controller.to(self.device)
+        self.world_model.to(self.device)
+        self.controller.bf16 = self.world_model.bf16 = bool(cfg["bf16"])
+        self.opt_wm = torch.optim.RAdam(self.world_model.parameters(), lr=float(wm["lr"]))
+        self.opt_policy = torch.optim.RAdam(
+            [p for n, p in self.controller.named_parameters()], lr=float(cfg["policy"]["lr"])
+        )
+        self.buffer = ReplayBuffer(int(cfg["buffer"]["capacity"]), self.layout.sim_state_dim,
+                                   self.meta["action_dim"], self.layout.goal_dim)
+        col = cfg["collection"]
+        self.collector = VectorEnvCollector.from_id(
+            env_cfg["id"], num_envs=int(col["num_envs"]), num_workers=int(col["num_workers"]),
+            env_kwargs=env_cfg["kwargs"], seed=seed, action_noise=float(col["action_noise"]),
+            prior_prob=float(col["prior_prob"]),
+        )
+        obj = cfg["objective"]
+        self.weights = {k: float(v["weight"]) for k, v in obj["terms"].items()}
+        self.weights.update(action_l2=float(obj["action_l2"]), action_l1=float(obj["action_l1"]))
+        self.forms = {k: v["form"] for k, v in obj["terms"].items()}
+        self.iteration = 0
+        self.env_steps = 0
+        self.elapsed_s = 0.0
+
+    # ------------------------------------------------------------------ stage 1: collect
+    def _policy_fn(self, obs: np.ndarray, use_prior: np.ndarray) -> np.ndarray:
+        sd = self.layout.state_dim
+        o = torch.from_numpy(np.asarray(obs, dtype=np.float32)).to(self.device)
+        a = self.controller.explore(o[:, :sd], o[:, sd:], torch.from_numpy(use_prior).to(self.device))
+        return a.cpu().numpy()
+
+    def collect(self, n_steps: int) -> dict[str, float]:
+        """Run the simulator for ``n_steps`` transitions, store them, update the normalisers."""
+        res = self.collector.collect(self._policy_fn, n_steps)
+        states, nexts, energies, goal_states, goals = [], [], [], [], []
+        for seg in res.segments:
+            self.buffer.add_segment(seg.states, seg.actions, seg.energy, seg.goals)
+            states.append(seg.states[:-1])
+            nexts.append(seg.states[1:])
+            energies.append(seg.energy)
+            goals.append(seg.goals)
+        if states:
+            t = lambda x: torch.from_numpy(np.concatenate(x)).to(self.device, torch.float32)  # noqa: E731
+            s, s2, e, g = t(states), t(nexts), t(energies) / self.energy_scale, t(goals)
+            s, s2 = sf.recenter(s, self.layout), sf.recenter(s2, self.layout, sf.split(s, self.layout)[0][:, 0, :2])
+            self.world_model.update_normalizers(s, s2, e)
+            self.controller.state_norm.update(sf.state_features(s, self.layout))
+            self.controller.goal_norm.update(sf.goal_features(s, g, self.layout))
+        self.env_steps += res.n_transitions
+        return {f"collect/{k}": v for k, v in res.stats.items()}
+
+    # ------------------------------------------------------------------ stage 2: world model
+    def _window_tensors(self, w: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        states = torch.from_numpy(w["sim_state"]).to(self.device, torch.float32)
+        origin = sf.split(states[0], self.layout)[0][:, 0, :2]
+        states = sf.recenter(states, self.layout, origin)
+        actions = torch.from_numpy(w["action"]).to(self.device, torch.float32)
+        energy = torch.from_numpy(w["energy"]).to(self.device, torch.float32) / self.energy_scale
+        return states, actions, energy
+
+    def train_world_model(self) -> dict[str, float]:
+        c = self.config["world_model"]
+        k, B = int(c["rollout"]), int(c["batch"])
+        sums: dict[str, float] = {}
+        n = int(c["minibatches"])
+        self.world_model.train()
+        for _ in range(n):
+            states, actions, energy = self._window_tensors(self.buffer.sample_windows(B, k, self.rng))
+            loss, m = self.world_model.rollout_loss(states, actions, energy, float(c["energy_weight"]))
+            self.opt_wm.zero_grad(set_to_none=True)
+            loss.backward()
+            if c["grad_clip"]:
+                m["grad_norm"] = float(torch.nn.utils.clip_grad_norm_(self.world_model.parameters(), float(c["grad_clip"])))
+            self.opt_wm.step()
+            for key, v in m.items():
+                sums[key] = sums.get(key, 0.0) + v / n
+        return {f"wm/{k}": v for k, v in sums.items()}
+
+    # ------------------------------------------------------------------ stage 3: policy
+    def sample_goals(self, start: torch.Tensor) -> torch.Tensor:
+        """World-frame goal vectors for start states ``start`` (B, S), relative to their heading."""
+        g = self.config["goals"]
+        B = start.shape[0]
+        rng = self.rng
+        yaw = sf.heading(sf.split(start, self.layout)[1][:, 0]).cpu().numpy().astype(np.float64)
+        speed = rng.uniform(*self.speed_range, B)
+        speed[rng.random(B) < float(g["p_stand"])] = 0.0
+        direction = yaw + rng.uniform(-float(g["direction_range"]), float(g["direction_range"]), B)
+        facing = np.where(rng.random(B) < float(g["p_independent_facing"]), yaw + rng.uniform(-np.pi, np.pi, B), direction)
+        energy = rng.uniform(*self.energy_range, B) / self.energy_scale
+        posture = np.repeat(self.rest_posture[None], B, 0)
+        recorded = rng.random(B) >= float(g["p_rest_posture"])
+        if recorded.any():
+            posture[recorded] = self.buffer.sample_goals(int(recorded.sum()), rng)[:, 5:]
+        head = np.stack([speed * np.cos(direction), speed * np.sin(direction), np.cos(facing), np.sin(facing), energy], -1)
+        return torch.from_numpy(np.concatenate([head, posture], -1)).to(self.device, torch.float32)
+
+    def policy_rollout(self, start: torch.Tensor, goal: torch.Tensor, sample: bool) -> tuple[Trajectory, torch.Tensor]:
+        """Differentiable rollout of the posterior+decoder through the world model."""
+        T = int(self.config["policy"]["horizon"])
+        s = start
+        states, energies, actions, kls = [], [], [], []
+        for _ in range(T):
+            a, kl = self.controller.policy_step(sf.state_features(s, self.layout), sf.goal_features(s, goal, self.layout),
+                                                sample=sample)
+            s, e = self.world_model(s, a)
+            states.append(s)
+            energies.append(e)
+            actions.append(a)
+            kls.append(kl)
+        return Trajectory(torch.stack(states), torch.stack(energies), torch.stack(actions)), torch.stack(kls)
+
+    def train_policy(self) -> dict[str, float]:
+        c = self.config["policy"]
+        B, n = int(c["batch"]), int(c["minibatches"])
+        klw = kl_weight(self.iteration, float(c["kl"]["start"]), float(c["kl"]["end"]), int(c["kl"]["ramp_iterations"]))
+        sums: dict[str, float] = {}
+        self.world_model.requires_grad_(False)
+        try:
+            for _ in range(n):
+                start = torch.from_numpy(self.buffer.sample_states(B, self.rng)).to(self.device, torch.float32)
+                start = sf.recenter(start, self.layout)
+                goal = self.sample_goals(start)
+                traj, kl = self.policy_rollout(start, goal, bool(c["sample_latent"]))
+                obj, terms = locomotion_objective(traj, goal, self.weights, self.forms, float(c["gamma"]),
+                                                  layout=self.layout, target_height=self.target_height)
+                loss = obj + klw * kl.mean()
+                self.opt_policy.zero_grad(set_to_none=True)
+                loss.backward()
+                m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach())}
+                if c["grad_clip"]:
+                    m["grad_norm"] = float(torch.nn.utils.clip_grad_norm_(self.controller.parameters(), float(c["grad_clip"])))
+                self.opt_policy.step()
+                m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
+                for key, v in m.items():
+                    sums[key] = sums.get(key, 0.0) + v / n
+        finally:
+            self.world_model.requires_grad_(True)
+        sums["kl_weight"] = klw
+        return {f"policy/{k}": v for k, v in sums.items()}
+
+    # ------------------------------------------------------------------ one iteration
+    def metric_keys(self) -> list[str]:
+        """Every metric an iteration reports (missing ones are NaN), in a fixed order."""
+        keys = ["iteration", "env_steps", "buffer", "time/collect", "time/world_model", "time/policy", "time/total"]
+        keys += [f"collect/{k}" for k in ("transitions", "episodes", "fall_rate", "falls_per_1k_steps",
+                                          "episode_length", "speed_error", "energy", "unstable")]
+        keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
+        keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm")]
+        keys += [f"policy/term_{t}" for t in (*TERMS, "action")]
+        return keys
+
+    def train_iteration(self) -> dict[str, float]:
+        """Collect, update the world model, update the policy; returns the iteration's metrics."""
+        col = self.config["collection"]
+        t0 = time.perf_counter()
+        n = int(col["steps_per_iteration"])
+        if len(self.buffer) < int(col["warmup_steps"]):
+            n = max(n, int(col["warmup_steps"]) - len(self.buffer))
+        metrics: dict[str, float] = dict(self.collect(n))
+        t1 = time.perf_counter()
+        metrics.update(self.train_world_model())
+        t2 = time.perf_counter()
+        if self.iteration >= int(self.config["policy"]["start_iteration"]):
+            metrics.update(self.train_policy())
+        t3 = time.perf_counter()
+        self.iteration += 1
+        self.elapsed_s += t3 - t0
+        metrics.update({"iteration": self.iteration, "env_steps": self.env_steps, "buffer": len(self.buffer),
+                        "time/collect": t1 - t0, "time/world_model": t2 - t1, "time/policy": t3 - t2,
+                        "time/total": t3 - t0})
+        return {k: float(metrics.get(k, math.nan)) for k in self.metric_keys()}
+
+    # ------------------------------------------------------------------ checkpoints
+    def rng_state(self) -> dict[str, Any]:
+        return {
+            "numpy": self.rng.bit_generator.state,
+            "collector": self.collector.rng.bit_generator.state,
+            "torch": torch.get_rng_state(),
+            "python": random.getstate(),
+        }
+
+    def training_state(self) -> dict[str, Any]:
+        return {
+            "format_version": TRAIN_FORMAT_VERSION,
+            "iteration": self.iteration,
+            "env_steps": self.env_steps,
+            "elapsed_s": self.elapsed_s,
+            "world_model": {k: v.detach().cpu().clone() for k, v in self.world_model.state_dict().items()},
+            "opt_world_model": self.opt_wm.state_dict(),
+            "opt_policy": self.opt_policy.state_dict(),
+            "rng": self.rng_state(),
+        }
+
+    def save(self, path: str) -> None:
+        """Controller checkpoint plus everything needed to resume (atomic write)."""
+        self.controller.save(path, extra={"training": self.training_state()})
+
+    def load(self, path: str) -> None:
+        """Resume from a checkpoint written by :meth:`save` (the replay buffer starts empty and is
+        refilled by ``collection.warmup_steps``; the envs restart from reset)."""
+        data = torch.load(path, map_location=self.device, weights_only=True)
+        ctrl = LatentController.from_checkpoint(data, self.device)
+        for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
+            if ctrl.meta.get(key) != self.meta.get(key):
+                raise ValueError(f"cannot resume from {path}: its {key} is {ctrl.meta.get(key)!r}, "
+                                 f"this run's env has {self.meta.get(key)!r}")
+        if ctrl.network_config != self.controller.network_config:
+            raise ValueError(f"cannot resume from {path}: network config differs "
+                             f"({ctrl.network_config} vs {self.controller.network_config})")
+        tr = data.get("training")
+        if tr is None:
+            raise ValueError(f"{path} is a controller checkpoint without training state; cannot resume")
+        self.controller.load_state_dict(data["networks"])
+        self.world_model.load_state_dict(tr["world_model"])
+        self.opt_wm.load_state_dict(tr["opt_world_model"])
+        self.opt_policy.load_state_dict(tr["opt_policy"])
+        self.iteration, self.env_steps, self.elapsed_s = int(tr["iteration"]), int(tr["env_steps"]), float(tr["elapsed_s"])
+        rng = tr["rng"]
+        self.rng.bit_generator.state = rng["numpy"]
+        self.collector.rng.bit_generator.state = rng["collector"]
+        torch.set_rng_state(rng["torch"])
+        random.setstate(rng["python"])
+        self.controller.train()
+
+    def close(self) -> None:
+        self.collector.close()

@@ -1,0 +1,8 @@
+import os
+
+# Headless rendering; must be set before mujoco creates a GL context.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import torch  # noqa: E402
+
+torch.set_num_threads(1)

@@ -1,0 +1,149 @@
+"""Gait measures on synthetic contact sequences and a tiny end-to-end evaluation run."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from latent_controller import gait
+
+DT = 0.01  # 100 samples per second in the synthetic sequences
+
+
+def alternating(freq=1.0, stance=0.6, seconds=4.0, dt=DT):
+    """Two feet, each in stance for ``stance`` of each stride, half a stride apart (integer sample
+    arithmetic, so the answers are exact). Each stride starts in swing, so every stance is a full
+    stance phase after a touchdown."""
+    period = int(round(1.0 / (freq * dt)))
+    on = int(round(stance * period))
+    i = np.arange(int(round(seconds / dt)))
+    left = (i % period) >= period - on
+    right = ((i + period // 2) % period) >= period - on
+    return np.stack([left, right], 1)
+
+
+def test_touchdowns_and_clean():
+    c = np.array([0, 1, 1, 0, 1, 0, 0, 1, 1, 1], bool)
+    np.testing.assert_array_equal(gait.touchdowns(c), [1, 4, 7])
+    assert gait.touchdowns(np.ones(5, bool)).size == 0
+    chatter = np.array([1, 1, 1, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0, 0], bool)
+    np.testing.assert_array_equal(gait.clean_contact(chatter, 2).astype(int), [1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(gait.clean_contact(chatter, 1), chatter)
+
+
+def test_walking_gait_hand_computed():
+    c = alternating(freq=1.0, stance=0.6, seconds=4.0)
+    names = ["foot_l", "foot_r"]
+    for k in range(2):
+        assert gait.stance_fraction(c[:, k]) == pytest.approx(0.6, abs=1e-9)
+        assert gait.duty_factor(c[:, k]) == pytest.approx(0.6, abs=1e-9)
+        assert gait.stride_frequency(c[:, k], DT) == pytest.approx(1.0, abs=1e-9)
+    s = gait.gait_summary(c, names, DT, speed=1.3)
+    assert s["duty_factor_mean"] == pytest.approx(0.6)
+    assert s["stance_symmetry"] == pytest.approx(1.0)
+    assert s["stride_frequency_hz"] == pytest.approx(1.0)
+    assert s["stride_length_m"] == pytest.approx(1.3)
+    assert s["flight_fraction"] == 0.0
+    assert s["double_support_fraction"] == pytest.approx(0.2)  # 2 * (0.6 - 0.5)
+    assert s["hand_weight_fraction"] == 0.0
+
+
+def test_running_gait_has_flight_and_asymmetry_shows():
+    run = alternating(freq=1.5, stance=0.35, seconds=4.0)
+    s = gait.gait_summary(run, ["l_foot", "r_foot"], DT, speed=3.0)
+    assert s["flight_fraction"] == pytest.approx(0.3, abs=0.02)  # 1 - 2 * 0.35
+    assert s["stride_frequency_hz"] == pytest.approx(1.5, rel=0.02)
+    assert s["stride_length_m"] == pytest.approx(2.0, rel=0.02)
+    skip = alternating(freq=1.0, stance=0.7, seconds=4.0)
+    skip[:, 1] = alternating(freq=1.0, stance=0.2, seconds=4.0)[:, 1]
+    s = gait.gait_summary(skip, ["foot_left", "foot_right"], DT)
+    assert s["stance_symmetry"] == pytest.approx(0.2 / 0.7, abs=0.02)
+
+
+def test_hands_and_symmetry_helpers():
+    c = alternating(seconds=2.0)
+    hands = np.zeros((c.shape[0], 2), bool)
+    hands[: c.shape[0] // 4, 0] = True
+    names = ["foot_l", "foot_r", "hand_l", "hand_r"]
+    s = gait.gait_summary(np.concatenate([c, hands], 1), names, DT)
+    assert s["hand_weight_fraction"] == pytest.approx(0.25)
+    assert gait.classify_effectors(names) == {"feet": [0, 1], "hands": [2, 3], "left_foot": [0], "right_foot": [1]}
+    assert gait.symmetry_ratio(0.3, 0.6) == pytest.approx(0.5)
+    assert gait.symmetry_ratio(0.0, 0.0) == 1.0
+    assert math.isnan(gait.stride_frequency(np.ones(10, bool), DT))
+    assert gait.flight_fraction(np.zeros((4, 2), bool), np.array([[1], [0], [0], [0]], bool)) == 0.75
+
+
+def test_step_lengths_symmetric_walk():
+    c = alternating(freq=1.0, stance=0.6, seconds=4.0)
+    t = np.arange(c.shape[0]) * DT
+    # feet advance 1.2 m per stride while in swing; approximated by the stance-phase positions
+    pos = np.zeros((c.shape[0], 2, 2))
+    for k in range(2):
+        cur = 0.0
+        td = set(gait.touchdowns(c[:, k]).tolist())
+        for i in range(c.shape[0]):
+            if i in td:
+                cur = 1.0 * t[i] + 0.3  # foot placed ahead of a root moving at 1 m/s
+            pos[i, k, 0] = cur
+    a, b = gait.step_lengths(c[:, 0], c[:, 1], pos[:, 0], pos[:, 1], direction=(1.0, 0.0))
+    assert a.size and b.size
+    assert gait.symmetry_ratio(float(a[1:].mean()), float(b[1:].mean())) == pytest.approx(1.0, abs=0.05)
+
+
+def test_evaluate_end_to_end_constant_policy(tmp_path):
+    pytest.importorskip("matplotlib")
+    from latent_controller.evaluate import EvalConfig, evaluate, make_env
+
+    env = make_env("humanoid")
+    nm = env.unwrapped.n_muscles
+    sd = env.unwrapped.state_dim
+    action = np.full(nm, 0.05, np.float32)
+    cfg = EvalConfig(
+        speeds=(1.0,), settle_s=0.06, track_s=0.3, track_window_s=0.15, facing_walk_s=0.15,
+        facing_window_s=0.09, turn_angles_deg=(90.0,), turn_timeout_s=0.15, turn_hold_s=0.06,
+        robust_episodes=2, robust_episode_s=0.3, robust_switch_s=(0.09, 0.15), gait_speeds=(1.3,),
+        gait_s=0.3, gait_window_s=0.15, latent_n=2, latent_hold_s=0.15, throughput_steps=20,
+    )
+    calls = []
+
+    def decode(state, z):
+        assert state.shape == (sd,) and z.shape == (8,) and abs(np.linalg.norm(z) - 1) < 1e-5
+        calls.append(1)
+        return action
+
+    m = evaluate("humanoid", lambda obs: action, tmp_path, config=cfg, env=env, decode=decode, state_dim=sd,
+                 latent_dim=8, checkpoint="constant", progress=False)
+    env.close()
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    for key in ("character", "checkpoint", "speed_tracking", "direction", "robustness", "energy_gait",
+                "latent_space", "throughput", "targets"):
+        assert key in data
+    assert data["character"] == "humanoid" and m["checkpoint"] == "constant"
+    assert len(data["speed_tracking"]["per_speed"]) == 1
+    assert data["robustness"]["episodes"] == 2
+    assert len(data["energy_gait"]["conditions"]) == 2
+    assert all(c["metabolic_rate_wkg"] > 0 for c in data["energy_gait"]["conditions"])
+    assert data["latent_space"]["n"] == 2 and calls
+    assert data["throughput"]["steps_per_s"] > 0
+    for t in data["targets"].values():
+        assert set(t) == {"value", "target", "pass"}
+    assert "throughput" in data["targets"] and "speed_error" in data["targets"]
+    assert (tmp_path / "speed_tracking.png").stat().st_size > 0
+    assert (tmp_path / "gait_v1.3_low.png").is_file()
+    assert (tmp_path / "metrics.md").read_text().startswith("# Evaluation: humanoid")
+
+
+def test_turn_time_and_cli_help(capsys):
+    from latent_controller.evaluate import _turn_time, main
+
+    dt = 0.03
+    facing = np.minimum(np.arange(100) * dt * math.radians(90), math.radians(90))  # 90 deg/s, then holds
+    t = _turn_time(facing, math.radians(90), dt, tol_deg=15, hold_s=0.3)
+    assert t == pytest.approx((75 / 90) + dt, abs=dt)  # enters the 15 deg band at 75 deg
+    assert math.isnan(_turn_time(np.zeros(50), math.pi, dt, 15, 0.3))
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    assert "--character" in capsys.readouterr().out

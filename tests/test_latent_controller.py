@@ -1,0 +1,141 @@
+"""LatentController: numpy API, fast path, checkpoints and env checks."""
+
+import time
+from types import SimpleNamespace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import freemusco_envs  # noqa: F401
+from freemusco_envs.observation import StateLayout
+from latent_controller.controller import LatentController
+from latent_controller.threads import limit_threads
+
+SMALL = {"hidden": 32, "latent_dim": 8, "gate_hidden": 16}
+
+
+def fake_env(name="humanoid", nb=4, nm=6, spec_hash="abc123"):
+    layout = StateLayout(n_bodies=nb, n_muscles=nm)
+    u = SimpleNamespace(layout=layout, state_dim=layout.state_dim, goal_dim=layout.goal_dim, character_name=name,
+                        spec_character=SimpleNamespace(content_hash=spec_hash), dt=0.03, energy_scale=10.0,
+                        target_height=0.8, spec=None)
+    env = SimpleNamespace(action_space=gym.spaces.Box(0, 1, (nm,)), unwrapped=u)
+    u.unwrapped = u
+    return env
+
+
+def _ctrl(env=None, **cfg):
+    torch.manual_seed(0)
+    c = LatentController.from_env(env or fake_env(), {**SMALL, **cfg})
+    # non-trivial statistics and posterior so the checks below mean something
+    c.state_norm.update(torch.randn(100, c.state_dim) * 2 + 1)
+    c.goal_norm.update(torch.randn(100, c.goal_dim))
+    torch.nn.init.normal_(c.posterior.net[-1].weight, std=0.1)
+    return c.eval()
+
+
+def test_shapes_ranges_and_properties():
+    c = _ctrl()
+    obs = np.random.default_rng(0).normal(size=(5, c.state_dim + c.goal_dim)).astype(np.float32)
+    a = c.act(obs)
+    assert a.shape == (5, c.action_dim) and a.dtype == np.float32 and (a >= 0).all() and (a <= 1).all()
+    assert c.act(obs[0]).shape == (c.action_dim,)
+    z = c.encode(obs)
+    np.testing.assert_allclose(np.linalg.norm(z, axis=1), 1.0, rtol=1e-5)
+    np.testing.assert_allclose(c.decode(obs[:, : c.state_dim], z), a, atol=1e-6)
+    np.testing.assert_allclose(c.decode(obs[0, : c.state_dim], 7.0 * z[0]), a[0], atol=1e-6)  # z projected
+    assert (c.state_dim, c.goal_dim, c.latent_dim) == (4 * 15 + 4 + 6, 5 + 3 * 6, 8)
+    with pytest.raises(ValueError, match="last dimension|shape"):
+        c.act(obs[:, :-1])
+
+
+def test_numpy_fast_path_equals_torch_path():
+    limit_threads(1)
+    c = _ctrl()
+    obs = np.random.default_rng(1).normal(size=(3, c.state_dim + c.goal_dim)).astype(np.float32)
+
+    def both():
+        c.numpy_max_batch = 4
+        fast = c.act(obs), c.act(obs[0]), c.encode(obs)
+        c.numpy_max_batch = 0
+        slow = c.act(obs), c.act(obs[0]), c.encode(obs)
+        for f, s in zip(fast, slow):
+            np.testing.assert_allclose(f, s, atol=1e-5)
+        return slow[0]
+
+    before = both()
+    with torch.no_grad():  # the numpy copy follows parameter (and statistics) updates
+        c.decoder.out.bias.add_(1.0)
+        c.state_norm.update(torch.randn(10, c.state_dim))
+    after = both()
+    assert not np.allclose(before, after)
+
+
+def test_save_load_identical_and_atomic(tmp_path):
+    c = _ctrl()
+    obs = np.random.default_rng(2).normal(size=(6, c.state_dim + c.goal_dim)).astype(np.float32)
+    path = tmp_path / "c.pt"
+    c.save(path)
+    assert not list(tmp_path.glob(".*tmp*"))
+    d = LatentController.load(path)
+    np.testing.assert_array_equal(d.act(obs), c.act(obs))
+    np.testing.assert_array_equal(d.act(obs[0]), c.act(obs[0]))
+    ck = torch.load(path, weights_only=True)
+    assert ck["format_version"] == 1 and ck["character"] == "humanoid" and ck["spec_hash"] == "abc123"
+    assert ck["layout"] == {"n_bodies": 4, "n_muscles": 6} and "networks" in ck and "network_config" in ck
+
+
+def test_check_env_mismatches(tmp_path):
+    c = _ctrl()
+    c.check_env(fake_env())
+    with pytest.raises(ValueError, match="character 'humanoid'.*'chimanoid'"):
+        c.check_env(fake_env(name="chimanoid"))
+    with pytest.raises(ValueError, match="spec hash"):
+        c.check_env(fake_env(spec_hash="zzz999"))
+    with pytest.raises(ValueError, match="layout"):
+        c.check_env(fake_env(nb=5))
+    c.save(tmp_path / "c.pt")
+    with pytest.raises(ValueError, match="layout"):
+        LatentController.load(tmp_path / "c.pt", env=fake_env(nm=7))
+    ck = torch.load(tmp_path / "c.pt", weights_only=True)
+    ck["format_version"] = 99
+    torch.save(ck, tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="format_version"):
+        LatentController.load(tmp_path / "bad.pt")
+
+
+def test_real_env_roundtrip_and_other_character(tmp_path):
+    env = gym.make("FreeMusco/Humanoid-v0")
+    c = LatentController.from_env(env, SMALL)
+    c.check_env(env)
+    obs, _ = env.reset(seed=0)
+    a = c.act(obs)
+    assert env.action_space.contains(a)
+    env.step(a)
+    c.save(tmp_path / "h.pt")
+    env.close()
+    if "FreeMusco/Chimanoid-v0" not in gym.registry:
+        pytest.skip("no chimanoid env")
+    other = gym.make("FreeMusco/Chimanoid-v0")
+    with pytest.raises(ValueError, match="humanoid.*chimanoid"):
+        LatentController.load(tmp_path / "h.pt", env=other)
+    other.close()
+
+
+def test_act_speed_single_obs():
+    """Target >= 1000 calls/s with 256-unit nets on one core; asserted loosely (shared machine)."""
+    limit_threads(1)
+    env = fake_env(nb=20, nm=120)
+    c = LatentController.from_env(env, {"hidden": 256}).eval()
+    obs = np.random.default_rng(0).normal(size=c.state_dim + c.goal_dim).astype(np.float32)
+    for _ in range(20):
+        c.act(obs)
+    n = 300
+    t = time.perf_counter()
+    for _ in range(n):
+        c.act(obs)
+    rate = n / (time.perf_counter() - t)
+    print(f"act(): {rate:.0f} calls/s")
+    assert rate > 300
