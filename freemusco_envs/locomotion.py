@@ -215,7 +215,7 @@ class LocomotionEnv(gym.Env):
         mujoco.mj_forward(m, d)
         self._steps = 0
         self._low_steps = 0
-        self._warnings = int(sum(w.number for w in d.warning))
+        self._warnings = int(d.warning.number.sum())
         if options.get("goal") is not None:
             self.set_goal(**options["goal"])
         elif self._user_goal and "goal" not in options:
@@ -247,7 +247,7 @@ class LocomotionEnv(gym.Env):
             self._vel_buf[i] = d.actuator_velocity
         self._steps += 1
 
-        warnings = int(sum(w.number for w in d.warning))
+        warnings = int(d.warning.number.sum())
         unstable = warnings > self._warnings or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
         self._warnings = warnings
         if unstable:

@@ -62,7 +62,11 @@ def read_sim_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     cvel = data.cvel[1:]
     com = data.subtree_com[model.body_rootid[1:]]
     ang = cvel[:, :3]
-    lin = cvel[:, 3:] + np.cross(ang, xpos - com)
+    r = xpos - com
+    lin = cvel[:, 3:].copy()  # + ang x r, written out: np.cross costs ~90 us per call
+    lin[:, 0] += ang[:, 1] * r[:, 2] - ang[:, 2] * r[:, 1]
+    lin[:, 1] += ang[:, 2] * r[:, 0] - ang[:, 0] * r[:, 2]
+    lin[:, 2] += ang[:, 0] * r[:, 1] - ang[:, 1] * r[:, 0]
     act = data.act if model.na else np.zeros(0)
     return np.concatenate([xpos.ravel(), data.xmat[1:].ravel(), lin.ravel(), ang.ravel(), act])
 
@@ -73,9 +77,15 @@ def heading(rot_root: np.ndarray) -> np.ndarray:
 
 
 def _heading_matrix(yaw: np.ndarray) -> np.ndarray:
+    yaw = np.asarray(yaw)
     c, s = np.cos(yaw), np.sin(yaw)
-    z, o = np.zeros_like(yaw), np.ones_like(yaw)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    h = np.zeros(yaw.shape + (3, 3))
+    h[..., 0, 0] = c
+    h[..., 0, 1] = -s
+    h[..., 1, 0] = s
+    h[..., 1, 1] = c
+    h[..., 2, 2] = 1.0
+    return h
 
 
 def state_features(sim_state: np.ndarray, layout: StateLayout) -> np.ndarray:
@@ -85,13 +95,13 @@ def state_features(sim_state: np.ndarray, layout: StateLayout) -> np.ndarray:
     h = _heading_matrix(yaw)  # (..., 3, 3)
     origin = pos[..., :1, :].copy()
     origin[..., 2] = 0.0
-    ht = np.swapaxes(h, -1, -2)[..., None, :, :]  # (..., 1, 3, 3)
-    rel = np.einsum("...ij,...j->...i", ht, pos - origin)
-    local_rot = ht @ rot
+    hm = h[..., None, :, :]  # (..., 1, 3, 3); row vectors times H == H^T times column vectors
+    rel = ((pos - origin)[..., None, :] @ hm)[..., 0, :]
+    local_rot = np.swapaxes(hm, -1, -2) @ rot
     rot6 = local_rot[..., :, :2].reshape(*local_rot.shape[:-2], 6)
-    v = np.einsum("...ij,...j->...i", ht, lin)
-    w = np.einsum("...ij,...j->...i", ht, ang)
-    up = np.einsum("...ij,...j->...i", ht[..., 0, :, :], rot[..., 0, :, 2])
+    v = (lin[..., None, :] @ hm)[..., 0, :]
+    w = (ang[..., None, :] @ hm)[..., 0, :]
+    up = (rot[..., 0, None, :, 2] @ h)[..., 0, :]
     height = pos[..., 0, 2:3]
     lead = sim_state.shape[:-1]
     return np.concatenate(
