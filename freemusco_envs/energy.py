@@ -455,6 +455,7 @@ class MuscleEnergyModel:
         self._ones = np.ones(n)
         self._inv_body_mass = 1.0 / self.body_mass
         self._fast = self.lengthening_heat_coef == 0.0 and not self.count_negative_work
+        self._tiles: dict[tuple[int, int], tuple] = {}  # rate_mean's tiled constants
 
     # -- construction from a compiled MuJoCo model -------------------------------------------
 
@@ -603,6 +604,109 @@ class MuscleEnergyModel:
         ta += tu
         heat = np.dot(ta, self._ones)
         return (heat + power + self._A_f_sum) * self._inv_body_mass + self.basal
+
+    def _tiled(self, T, R):
+        """Constants of :meth:`rate_mean` as contiguous arrays shaped like its operands: ``T``
+        sample rows, and ``T + R`` rows for the activation-shaped block (``R`` excitation rows).
+        Same-shape ufuncs skip broadcasting and scalar conversion (about 2x faster on the small
+        arrays of one control step)."""
+        w = self._tiles.get((T, R))
+        if w is None:
+            n = self.n_muscles
+
+            def tile(rows, *xs):
+                a = np.empty((rows, n))
+                a[...] = xs[0] if len(xs) == 1 else np.concatenate(
+                    [np.broadcast_to(x, (r, n)) for x, r in zip(xs, (T, R))])
+                a.flags.writeable = False
+                return a
+
+            w = (
+                # (T, n): fibre length and velocity
+                tile(T, self._inv_L0), tile(T, self._d_offset), tile(T, self._neg_inv_wl),
+                tile(T, self._inv_wr), tile(T, self._inv_L0vmax), tile(T, 0.0), tile(T, 0.5),
+                tile(T, 1.0), tile(T, 2.0), tile(T, -1.0), tile(T, -2.0),
+                tile(T, 0.5 * self._neg_power_coef),
+                # (T + R, n): activations, then excitations
+                tile(T + R, 0.0), tile(T + R, 1.0), tile(T + R, _QUARTER_PI),
+                tile(T + R, self._M_s, self._A_s), tile(T + R, self._M_f, self._A_f),
+                np.full((R, n), T / R),
+            )
+            self._tiles[(T, R)] = w
+        return w
+
+    def rate_mean(self, ctrl, act, actuator_length, actuator_velocity):
+        """Mean whole-body rate (W/kg, a float) over the samples of one control step.
+
+        ``act``, ``actuator_length`` and ``actuator_velocity`` are ``(T, n_muscles)``, one row per
+        physics substep; ``ctrl`` is ``(n_muscles,)`` when the excitation is held over the samples
+        (as in the env) or ``(T, n_muscles)``.  Equals
+        ``rate(broadcast(ctrl), act, actuator_length, actuator_velocity).mean()`` to rounding
+        (``tests/test_env_fast_path.py``).  The same formulas as :meth:`rate`, arranged for fewer array
+        operations: the excitation-only activation heat is evaluated once per row of ``ctrl``,
+        in the same array operations as the maintenance heat (both are
+        ``c_f + (c_s·τ - c_f) / (1 + τ²)`` of a clipped activation-like value), the force-length
+        curve is written with ``σ = 1 - min(t, 2)`` as ``FL = (1 + σ·(2 - |σ|)) / 2``, and every
+        sum over samples and muscles is one dot product.
+        """
+        act = np.asarray(act, dtype=float)
+        ctrl = np.asarray(ctrl, dtype=float)
+        n = self.n_muscles
+        if act.ndim != 2 or not self._fast or ctrl.shape[-1:] != (n,) or ctrl.ndim > 2:
+            ctrl = np.broadcast_to(ctrl, act.shape)
+            return float(np.mean(self.rate(ctrl, act, actuator_length, actuator_velocity)))
+        ctrl = ctrl.reshape(-1, n)
+        T, R = act.shape[0], ctrl.shape[0]
+        (inv_L0, d_off, n_iwl, iwr, ivmax, zero, half, one, two, mone, mtwo, pcoef,
+         zero_a, one_a, qpi_a, slow_a, fast_a, w_ctrl) = self._tiled(T, R)
+        mul, add, sub, mx, mn = np.multiply, np.add, np.subtract, np.maximum, np.minimum
+        # l̃ - 1, t = |l̃ - 1| / width, σ = 1 - min(t, 2), 2·FL = 1 + σ·(2 - |σ|)
+        d = mul(np.asarray(actuator_length, dtype=float), inv_L0)
+        add(d, d_off, out=d)
+        p = mul(d, n_iwl)
+        e = mul(d, iwr)
+        mx(p, e, out=p)
+        sub(one, p, out=p)
+        mx(p, mone, out=p)
+        np.abs(p, out=e)
+        sub(two, e, out=e)
+        mul(p, e, out=p)
+        add(p, one, out=p)  # 2·FL
+        # shortening heat + positive work: 1.25·fmax·act·FL·FV·v_s (pcoef has the 1/2 of 2·FL)
+        nv = mn(np.asarray(actuator_velocity, dtype=float), zero)  # -v_s
+        fv = mul(nv, ivmax)
+        add(fv, one, out=fv)
+        mx(fv, zero, out=fv)
+        mul(fv, fv, out=fv)
+        x = np.concatenate((act, ctrl))  # activations, then excitations
+        mx(x, zero_a, out=x)
+        mul(p, x[:T], out=p)
+        mul(p, fv, out=p)
+        mul(p, nv, out=p)
+        power = np.vdot(p, pcoef)  # vdot: the dot product of the flattened arrays
+        # maintenance (activation rows) and activation (excitation rows) heat:
+        # c_f + (c_s·τ - c_f) / (1 + τ²), τ = tan(π/4·clip(x, 0, 1))
+        mn(x, one_a, out=x)
+        mul(x, qpi_a, out=x)
+        np.tan(x, out=x)
+        den = mul(x, x)
+        add(den, one_a, out=den)
+        mul(x, slow_a, out=x)
+        sub(x, fast_a, out=x)
+        np.divide(x, den, out=x)
+        add(x, fast_a, out=x)
+        # weights: g(l̃) = min(max(l̃, 0.5), max(3 - 2·l̃, 0)) (the _G_X/_G_Y curve) for the
+        # maintenance rows, T / R for the excitation rows (the sum is divided by T)
+        wts = den
+        g = add(d, one, out=wts[:T])
+        mx(g, half, out=g)
+        mul(d, mtwo, out=e)
+        add(e, one, out=e)
+        mx(e, zero, out=e)
+        mn(g, e, out=g)
+        wts[T:] = w_ctrl
+        heat = np.vdot(x, wts)
+        return float((heat + power) / T * self._inv_body_mass + self.basal)
 
     def __repr__(self):
         return (

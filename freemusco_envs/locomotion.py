@@ -49,7 +49,15 @@ from freemusco_envs.characters import build_model, load_character
 from freemusco_envs.config import load_env_config
 from freemusco_envs.energy import MuscleEnergyModel, muscle_mass
 from freemusco_envs.goals import Goal, GoalRanges, GoalSampler, goal_vector
-from freemusco_envs.observation import StateLayout, goal_features, heading, posture, read_sim_state, state_features
+from freemusco_envs.observation import (
+    SingleStateFeatures,
+    StateLayout,
+    goal_features,
+    heading,
+    posture,
+    read_sim_state,
+    state_features,
+)
 
 REWARD_TERMS = ("vel", "dir", "height", "up", "pose", "energy")
 
@@ -74,7 +82,8 @@ class LocomotionEnv(gym.Env):
         self.frame_skip = int(cfg["frame_skip"])
         if self.frame_skip < 1:
             raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
-        self.model = build_model(self.spec_character, timestep=float(cfg["timestep"]))
+        self.model = build_model(self.spec_character, timestep=float(cfg["timestep"]),
+                                 integrator=str(cfg["integrator"]))
         self.data = mujoco.MjData(self.model)
         self.dt = self.model.opt.timestep * self.frame_skip
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -126,7 +135,7 @@ class LocomotionEnv(gym.Env):
         self._act_buf = np.zeros((self.frame_skip, self.n_muscles))
         self._len_buf = np.zeros_like(self._act_buf)
         self._vel_buf = np.zeros_like(self._act_buf)
-        self._ctrl_buf = np.zeros_like(self._act_buf)
+        self._init_fast_path()
 
         self.render_mode = render_mode
         self._renderer = None
@@ -232,23 +241,31 @@ class LocomotionEnv(gym.Env):
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self.n_muscles,):
+        if a.shape != self._action_shape:
             raise ValueError(f"action must have shape ({self.n_muscles},), got {a.shape}")
-        if not np.isfinite(a).all():
+        if not a.dot(self._zero_action) == 0.0:  # NaN iff some entry is NaN/inf (0·inf = NaN)
             bad = np.flatnonzero(~np.isfinite(a))
             raise ValueError(f"action contains NaN/inf at muscle index {bad.tolist()[:5]} ({self.model.actuator(int(bad[0])).name})")
         m, d = self.model, self.data
-        np.clip(a, 0.0, 1.0, out=d.ctrl)
+        ctrl = self._d_ctrl
+        np.maximum(a, self._zero_action, out=ctrl)  # = clip(a, 0, 1): a is finite
+        np.minimum(ctrl, self._one_action, out=ctrl)
         goal_in_force = self.goal_vector
-        for i in range(self.frame_skip):
-            mujoco.mj_step(m, d)
-            self._act_buf[i] = d.act
-            self._len_buf[i] = d.actuator_length
-            self._vel_buf[i] = d.actuator_velocity
+        # physics substeps; the energy model gets act, length and velocity after each one
+        # (memoryview slice assignments: plain memcpy into the rows of the sample buffers)
+        mj_step = mujoco.mj_step
+        act, length, velocity = self._mv_samples
+        for act_row, len_row, vel_row in self._sample_rows:
+            mj_step(m, d)
+            act_row[:] = act
+            len_row[:] = length
+            vel_row[:] = velocity
         self._steps += 1
 
-        warnings = int(d.warning.number.sum())
-        unstable = warnings > self._warnings or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+        warnings = sum(self._d_warnings.tolist())
+        # qpos·0 + qvel·0 is 0 when both are finite and NaN otherwise
+        unstable = warnings > self._warnings or not (
+            self._d_qpos.dot(self._zero_qpos) + self._d_qvel.dot(self._zero_qvel) == 0.0)
         self._warnings = warnings
         if unstable:
             # keep the last finite state as the observation; the episode ends here
@@ -257,54 +274,99 @@ class LocomotionEnv(gym.Env):
                               goal_in_force=goal_in_force)
             return obs, 0.0, True, False, info
 
-        self._ctrl_buf[:] = d.ctrl
-        energy = float(self.energy_model.rate(self._ctrl_buf, self._act_buf, self._len_buf, self._vel_buf).mean())
-        self._sim_state = sim = read_sim_state(m, d)
-        terms = self._reward_terms(sim, energy, goal_in_force)
+        energy = self.energy_model.rate_mean(ctrl, self._act_buf, self._len_buf, self._vel_buf)
+        self._sim_state = sim = self._features.read()
+        root = sim[self._root_idx].tolist()  # height, R00, R10, R02, R12, R22, vx, vy
+        pz, r00, r10, _, _, _, vx, vy = root
+        terms = self._reward_terms(sim, energy, goal_in_force, root, self._features.last_posture())
         reward = float(sum(terms.values()))
-        root_h = sim[2]
-        self._low_steps = self._low_steps + 1 if root_h < self.fall_height else 0
-        fallen = self._low_steps >= self.config["fall_patience"]
-        info = self._info(sim, energy, terms, fallen, False, goal_in_force)
+        self._low_steps = self._low_steps + 1 if pz < self.fall_height else 0
+        fallen = self._low_steps >= self._fall_patience
+        yaw = float(np.arctan2(r10, r00))
+        info = {
+            "energy": energy,
+            "root_velocity": np.array((vx, vy)),
+            "root_speed": float(np.hypot(vx, vy)),
+            "facing": yaw,
+            "root_height": pz,
+            "contacts": self.contacts(),
+            "fallen": bool(fallen),
+            "unstable": False,
+            "sim_state": sim.copy(),
+            "goal_vector": goal_in_force.copy(),
+        }
+        info.update(terms)
         if not self._user_goal and self._steps >= self._next_resample:
             self._resample_goal()
-        obs = self._observation()
+        obs = self._features.last_observation(self.goal_vector, (math.cos(yaw), math.sin(yaw)))
         if self.render_mode == "human":
             self.render()
         return obs, reward, bool(fallen), False, info
 
     # ------------------------------------------------------------------ pieces
-    def _observation(self) -> np.ndarray:
-        s = self._sim_state
-        return np.concatenate(
-            [state_features(s, self.layout), goal_features(s, self.goal_vector, self.layout)]
-        ).astype(np.float32)
+    def _init_fast_path(self) -> None:
+        """Index arrays and views of ``self.data`` that step() reuses (the arrays of an MjData
+        never move, so the views stay valid)."""
+        m, d = self.model, self.data
+        nb = self.layout.n_bodies
+        self._features = SingleStateFeatures(self.layout, m, d)
+        self._action_shape = (self.n_muscles,)
+        self._d_ctrl = d.ctrl
+        self._d_qpos, self._d_qvel = d.qpos, d.qvel
+        self._d_warnings = d.warning.number
+        self._zero_action, self._one_action = np.zeros(self.n_muscles), np.ones(self.n_muscles)
+        self._zero_qpos, self._zero_qvel = np.zeros(m.nq), np.zeros(m.nv)
+        self._mv_samples = tuple(memoryview(x) for x in (d.act, d.actuator_length, d.actuator_velocity))
+        self._sample_rows = [tuple(memoryview(r) for r in rows)
+                             for rows in zip(self._act_buf, self._len_buf, self._vel_buf)]
+        # sim_state indices of root quantities: height, rotation entries R[i, j], linear velocity
+        R = [[3 * nb + 3 * i + j for j in range(3)] for i in range(3)]
+        vx, vy = 12 * nb, 12 * nb + 1
+        self._root_idx = np.array([2, R[0][0], R[1][0], R[0][2], R[1][2], R[2][2], vx, vy])
+        self._goal_views = (None, None, None)  # views of the last goal vector seen by _reward_terms
+        self._reward_items = tuple((f"reward_{k}", -self.reward_weights[k]) for k in REWARD_TERMS)
+        self._fall_patience = self.config["fall_patience"]
+        self._effectors = tuple(zip(self.effector_names, self._effector_geoms.tolist()))
 
-    def _reward_terms(self, sim: np.ndarray, energy: float, goal: np.ndarray) -> dict[str, float]:
-        _, rot, lin, _, _ = self.layout.split(sim)
-        r0 = rot[0]
-        fwd = r0[:2, 0]
-        fwd = fwd / max(np.linalg.norm(fwd), 1e-8)
-        raw = {
-            "vel": np.abs(lin[0, :2] - goal[:2]).sum(),
-            "dir": np.abs(fwd - goal[2:4]).sum(),
-            "height": max(0.0, self.target_height - sim[2]),
-            "up": np.abs(r0[:, 2] - (0.0, 0.0, 1.0)).sum(),
-            "pose": np.abs(posture(sim, self.layout) - goal[5:]).sum(),
-            "energy": abs(energy / self.energy_scale - goal[4]),
-        }
-        return {f"reward_{k}": -self.reward_weights[k] * float(v) for k, v in raw.items()}
+    def _observation(self) -> np.ndarray:
+        return self._features.observation(self._sim_state, self.goal_vector)
+
+    def _reward_terms(self, sim: np.ndarray, energy: float, goal: np.ndarray, root=None,
+                      pose=None) -> dict[str, float]:
+        """The weighted reward terms. ``root`` (``sim[self._root_idx]`` as floats) and ``pose``
+        (``posture(sim)``, any shape; it is overwritten) when already at hand."""
+        pz, fx, fy, r02, r12, r22, vx, vy = sim[self._root_idx].tolist() if root is None else root
+        norm = max(math.sqrt(fx * fx + fy * fy), 1e-8)  # the root's x axis, xy part: |fwd|
+        if goal is not self._goal_views[0]:
+            self._goal_views = (goal, goal[:5], goal[5:].reshape(self._features._posture.shape))
+        _, goal_head, goal_posture = self._goal_views
+        gvx, gvy, gfx, gfy, genergy = goal_head.tolist()
+        pose = self._features.posture(sim) if pose is None else pose
+        np.subtract(pose, goal_posture.reshape(pose.shape), out=pose)
+        np.abs(pose, out=pose)
+        raw = (
+            abs(vx - gvx) + abs(vy - gvy),  # vel
+            abs(fx / norm - gfx) + abs(fy / norm - gfy),  # dir
+            max(0.0, self.target_height - pz),  # height
+            abs(r02) + abs(r12) + abs(r22 - 1.0),  # up
+            float(np.add.reduce(pose, axis=None)),  # pose
+            abs(energy / self.energy_scale - genergy),  # energy
+        )
+        return {k: w * v for (k, w), v in zip(self._reward_items, raw)}
 
     def contacts(self) -> dict[str, bool]:
         """End-effector name -> touching the floor now."""
         d = self.data
-        touching = np.zeros(len(self.effector_names), dtype=bool)
-        if d.ncon:
-            pairs = d.contact.geom[: d.ncon]
-            floor = (pairs == self._floor_geom).any(axis=1)
-            for k, g in enumerate(self._effector_geoms):
-                touching[k] = bool((floor & (pairs == g).any(axis=1)).any())
-        return dict(zip(self.effector_names, touching.tolist()))
+        if not d.ncon:
+            return dict.fromkeys(self.effector_names, False)
+        # the few contact pairs as Python ints: cheaper than any numpy masking at this size
+        floor, touching = self._floor_geom, set()
+        for g1, g2 in d.contact.geom.tolist():
+            if g1 == floor:
+                touching.add(g2)
+            elif g2 == floor:
+                touching.add(g1)
+        return {name: g in touching for name, g in self._effectors}
 
     def _info(self, sim, energy, terms, fallen, unstable, goal_in_force) -> dict[str, Any]:
         _, rot, lin, _, _ = self.layout.split(sim)

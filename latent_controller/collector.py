@@ -114,6 +114,9 @@ class VectorEnvCollector:
 
         def make() -> gym.Env:
             import freemusco_envs  # noqa: F401  (registers the ids in subprocesses)
+            from latent_controller.threads import limit_blas_threads
+
+            limit_blas_threads(1)  # one core per env process
 
             return gym.make(env_id, **kwargs)
 

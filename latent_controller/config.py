@@ -114,6 +114,8 @@ def validate(cfg: Mapping[str, Any]) -> None:
             raise ConfigError(f"objective.terms.{name} needs exactly 'weight' and 'form', got {sorted(term)}")
         if term["form"] not in forms:
             raise ConfigError(f"objective.terms.{name}.form must be one of {forms}, got '{term['form']}'")
+    if cfg["world_model"]["activation"] not in ("analytic", "learned"):
+        raise ConfigError(f"world_model.activation must be 'analytic' or 'learned', got '{cfg['world_model']['activation']}'")
     if cfg["device"] not in ("cpu", "cuda") and not str(cfg["device"]).startswith("cuda:"):
         raise ConfigError(f"device must be cpu or cuda, got '{cfg['device']}'")
     positive = ["world_model.rollout", "world_model.batch", "policy.horizon", "policy.batch",

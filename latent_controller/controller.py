@@ -6,6 +6,11 @@ Numpy API (inference, no grad, float32 out; single ``(D,)`` or batched ``(B, D)`
 * ``decode(state, z) -> excitations`` (``state`` = the observation's state features);
 * ``act(obs) -> excitations`` = ``decode(state, encode(obs))``.
 
+Single observations and batches of up to ``numpy_max_batch`` run on a numpy copy of the weights
+(torch's per-op overhead dominates there) when numpy's OpenBLAS uses one thread: call
+``latent_controller.threads.limit_threads(1)`` first (~1.5-2k ``act`` calls/s with 256-unit nets
+on one core, vs ~1k through torch).
+
 Torch API (training): :meth:`policy_step` (posterior + decoder, differentiable) and
 :meth:`explore` (stochastic latent from the prior or posterior, used for collection).
 
@@ -42,6 +47,7 @@ NETWORK_DEFAULTS: dict[str, Any] = {
     "gate_hidden": 64,
     "gate_layers": 2,
     "min_std": 0.01,
+    "goal_min_std": 0.1,
     "latent_eps": 1e-6,
     "initial_excitation": None,
 }
@@ -154,7 +160,7 @@ class LatentController(nn.Module):
         self.sigma = float(cfg["sigma"])
         self.latent_eps = float(cfg["latent_eps"])
         self.state_norm = RunningNorm(sd, min_std=cfg["min_std"])
-        self.goal_norm = RunningNorm(gd, min_std=cfg["min_std"])
+        self.goal_norm = RunningNorm(gd, min_std=cfg["goal_min_std"])
         self.prior = Prior(sd, ld, h, int(cfg["prior_layers"]))
         self.posterior = Posterior(sd, gd, ld, h, int(cfg["posterior_layers"]))
         self.decoder = MoEDecoder(sd, ld, ad, h, int(cfg["decoder_layers"]), int(cfg["experts"]),

@@ -12,7 +12,6 @@ import ctypes
 from functools import lru_cache
 
 import numpy as np  # noqa: F401  (make sure numpy's OpenBLAS is loaded)
-import torch
 
 _SETTERS = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads", "openblas_set_num_threads64_",
             "openblas_set_num_threads")
@@ -53,7 +52,14 @@ def blas_threads() -> int | None:
     return max(vals) if vals else None
 
 
+def limit_blas_threads(n: int = 1) -> None:
+    """Use at most ``n`` threads in numpy's OpenBLAS (no torch import)."""
+    _call(_SETTERS, n)
+
+
 def limit_threads(n: int = 1) -> None:
     """Use at most ``n`` threads in torch (intra-op) and in numpy's OpenBLAS."""
+    import torch
+
     torch.set_num_threads(n)
-    _call(_SETTERS, n)
+    limit_blas_threads(n)

@@ -5,7 +5,7 @@
         [--set policy.lr=1e-4 --set networks.hidden=128 ...]
 
 Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-every-minutes`` and
-at the end, ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+at the end, ``OUT/controller.pt`` (the controller alone) at the end, ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
 ``LatentController.load("OUT/latest.pt")`` loads the controller.
 """
@@ -74,6 +74,10 @@ class _MetricsLog:
             for k, v in m.items():
                 if k != "iteration" and not math.isnan(v):
                     self.tb.add_scalar(k, v, step)
+
+    def flush_files(self) -> None:
+        self.jsonl.flush()
+        self.csv_file.flush()
 
     def flush(self) -> None:
         self.jsonl.flush()
@@ -158,6 +162,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     break
             last = trainer.train_iteration()
             log.write(last)
+            log.flush_files()
             for k in totals:
                 totals[k] += last[k]
             if bar is not None:
@@ -179,6 +184,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         reason = "interrupted"
     finally:
         trainer.save(str(ckpt))
+        trainer.controller.save(out / "controller.pt")  # controller only (small; for shipping)
         log.close()
         if bar is not None:
             bar.close()
@@ -194,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         flush=True,
     )
     return {"iterations": n, "iteration": trainer.iteration, "reason": reason, "mean_times": means,
-            "last": last, "checkpoint": str(ckpt)}
+            "last": last, "checkpoint": str(ckpt), "controller": trainer.controller}
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from latent_controller.collector import VectorEnvCollector
 from latent_controller.controller import LatentController, env_metadata
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
 from latent_controller.threads import limit_threads
-from latent_controller.world_model import GROUPS, WorldModel
+from latent_controller.world_model import GROUPS, MuscleActivation, WorldModel
 
 TRAIN_FORMAT_VERSION = 1
 
@@ -72,6 +72,12 @@ class Trainer:
             self.layout = u.layout
             self.rest_posture = np.asarray(u.rest_posture, dtype=np.float64).copy()
             ranges = u.goal_ranges
+            act_model = None
+            if cfg["world_model"]["activation"] == "analytic":
+                act_model = MuscleActivation.from_mujoco(u.model, int(u.frame_skip))
+                if act_model is None:
+                    raise ValueError("world_model.activation 'analytic' needs MuJoCo muscle actuators (dyntype muscle) "
+                                     "on every actuator; use 'learned'")
             self.controller = LatentController.from_env(env, cfg)
         finally:
             env.close()
@@ -83,7 +89,7 @@ class Trainer:
 
         wm = cfg["world_model"]
         self.world_model = WorldModel(self.layout, self.meta["dt"], self.energy_scale, int(wm["hidden"]),
-                                      int(wm["layers"]), min_std=float(wm["min_std"]))
+                                      int(wm["layers"]), min_std=float(wm["min_std"]), activation=act_model)
         self.controller.to(self.device)
         self.world_model.to(self.device)
         self.controller.bf16 = self.world_model.bf16 = bool(cfg["bf16"])
@@ -105,6 +111,7 @@ class Trainer:
         self.forms = {k: v["form"] for k, v in obj["terms"].items()}
         self.iteration = 0
         self.env_steps = 0
+        self.skipped = {"world_model": 0, "policy": 0}  # non-finite losses skipped (cumulative)
         self.elapsed_s = 0.0
 
     # ------------------------------------------------------------------ stage 1: collect
@@ -153,9 +160,15 @@ class Trainer:
             states, actions, energy = self._window_tensors(self.buffer.sample_windows(B, k, self.rng))
             loss, m = self.world_model.rollout_loss(states, actions, energy, float(c["energy_weight"]))
             self.opt_wm.zero_grad(set_to_none=True)
+            if not torch.isfinite(loss):  # never let one bad batch poison the weights
+                self.skipped["world_model"] += 1
+                continue
             loss.backward()
-            if c["grad_clip"]:
-                m["grad_norm"] = float(torch.nn.utils.clip_grad_norm_(self.world_model.parameters(), float(c["grad_clip"])))
+            gn = torch.nn.utils.clip_grad_norm_(self.world_model.parameters(), float(c["grad_clip"]) or float("inf"))
+            if not torch.isfinite(gn):
+                self.skipped["world_model"] += 1
+                continue
+            m["grad_norm"] = float(gn)
             self.opt_wm.step()
             for key, v in m.items():
                 sums[key] = sums.get(key, 0.0) + v / n
@@ -211,10 +224,16 @@ class Trainer:
                                                   layout=self.layout, target_height=self.target_height)
                 loss = obj + klw * kl.mean()
                 self.opt_policy.zero_grad(set_to_none=True)
+                if not torch.isfinite(loss):
+                    self.skipped["policy"] += 1
+                    continue
                 loss.backward()
                 m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach())}
-                if c["grad_clip"]:
-                    m["grad_norm"] = float(torch.nn.utils.clip_grad_norm_(self.controller.parameters(), float(c["grad_clip"])))
+                gn = torch.nn.utils.clip_grad_norm_(self.controller.parameters(), float(c["grad_clip"]) or float("inf"))
+                if not torch.isfinite(gn):
+                    self.skipped["policy"] += 1
+                    continue
+                m["grad_norm"] = float(gn)
                 self.opt_policy.step()
                 m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
                 for key, v in m.items():
@@ -227,7 +246,7 @@ class Trainer:
     # ------------------------------------------------------------------ one iteration
     def metric_keys(self) -> list[str]:
         """Every metric an iteration reports (missing ones are NaN), in a fixed order."""
-        keys = ["iteration", "env_steps", "buffer", "time/collect", "time/world_model", "time/policy", "time/total"]
+        keys = ["iteration", "env_steps", "buffer", "skipped/world_model", "skipped/policy", "time/collect", "time/world_model", "time/policy", "time/total"]
         keys += [f"collect/{k}" for k in ("transitions", "episodes", "fall_rate", "falls_per_1k_steps",
                                           "episode_length", "speed_error", "energy", "unstable")]
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
@@ -240,8 +259,9 @@ class Trainer:
         col = self.config["collection"]
         t0 = time.perf_counter()
         n = int(col["steps_per_iteration"])
-        if len(self.buffer) < int(col["warmup_steps"]):
-            n = max(n, int(col["warmup_steps"]) - len(self.buffer))
+        warmup = min(int(col["warmup_steps"]), self.buffer.capacity // 2)  # a full ring can never hold more
+        if len(self.buffer) < warmup:
+            n = max(n, warmup - len(self.buffer))
         metrics: dict[str, float] = dict(self.collect(n))
         t1 = time.perf_counter()
         metrics.update(self.train_world_model())
@@ -252,6 +272,7 @@ class Trainer:
         self.iteration += 1
         self.elapsed_s += t3 - t0
         metrics.update({"iteration": self.iteration, "env_steps": self.env_steps, "buffer": len(self.buffer),
+                        "skipped/world_model": self.skipped["world_model"], "skipped/policy": self.skipped["policy"],
                         "time/collect": t1 - t0, "time/world_model": t2 - t1, "time/policy": t3 - t2,
                         "time/total": t3 - t0})
         return {k: float(metrics.get(k, math.nan)) for k in self.metric_keys()}
@@ -263,6 +284,7 @@ class Trainer:
             "collector": self.collector.rng.bit_generator.state,
             "torch": torch.get_rng_state(),
             "python": random.getstate(),
+            "cuda": torch.cuda.get_rng_state_all() if self.device.type == "cuda" else [],
         }
 
     def training_state(self) -> dict[str, Any]:
@@ -271,10 +293,13 @@ class Trainer:
             "iteration": self.iteration,
             "env_steps": self.env_steps,
             "elapsed_s": self.elapsed_s,
+            "skipped": dict(self.skipped),
             "world_model": {k: v.detach().cpu().clone() for k, v in self.world_model.state_dict().items()},
             "opt_world_model": self.opt_wm.state_dict(),
             "opt_policy": self.opt_policy.state_dict(),
             "rng": self.rng_state(),
+            "buffer": ({k: torch.from_numpy(v) if isinstance(v, np.ndarray) else v for k, v in self.buffer.state_dict().items()}
+                       if self.config["logging"]["save_buffer"] else None),
         }
 
     def save(self, path: str) -> None:
@@ -282,9 +307,10 @@ class Trainer:
         self.controller.save(path, extra={"training": self.training_state()})
 
     def load(self, path: str) -> None:
-        """Resume from a checkpoint written by :meth:`save` (the replay buffer starts empty and is
-        refilled by ``collection.warmup_steps``; the envs restart from reset)."""
-        data = torch.load(path, map_location=self.device, weights_only=True)
+        """Resume from a checkpoint written by :meth:`save`. The replay buffer is restored when the
+        checkpoint has one (``logging.save_buffer``), else it starts empty and is refilled by
+        ``collection.warmup_steps``; the envs restart from reset."""
+        data = torch.load(path, map_location="cpu", weights_only=True)  # RNG states must stay on the CPU
         ctrl = LatentController.from_checkpoint(data, self.device)
         for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
             if ctrl.meta.get(key) != self.meta.get(key):
@@ -300,12 +326,20 @@ class Trainer:
         self.world_model.load_state_dict(tr["world_model"])
         self.opt_wm.load_state_dict(tr["opt_world_model"])
         self.opt_policy.load_state_dict(tr["opt_policy"])
+        for opt, lr in ((self.opt_wm, self.config["world_model"]["lr"]), (self.opt_policy, self.config["policy"]["lr"])):
+            for group in opt.param_groups:  # the config's learning rates win (change them on resume)
+                group["lr"] = float(lr)
         self.iteration, self.env_steps, self.elapsed_s = int(tr["iteration"]), int(tr["env_steps"]), float(tr["elapsed_s"])
+        self.skipped = {k: int(v) for k, v in tr.get("skipped", self.skipped).items()}
         rng = tr["rng"]
         self.rng.bit_generator.state = rng["numpy"]
         self.collector.rng.bit_generator.state = rng["collector"]
         torch.set_rng_state(rng["torch"])
         random.setstate(rng["python"])
+        if self.device.type == "cuda" and rng.get("cuda"):
+            torch.cuda.set_rng_state_all(rng["cuda"])
+        if tr.get("buffer") is not None and tr["buffer"]["sim_state"].shape == self.buffer.sim_state.shape:
+            self.buffer.load_state_dict({k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in tr["buffer"].items()})
         self.controller.train()
 
     def close(self) -> None:

@@ -8,15 +8,25 @@ heading frame of ``s``, normalised by running statistics of the recorded targets
 * the step's metabolic energy, divided by ``energy_scale`` (the goal's unit).
 
 The next state is then integrated like a physics step: ``v' = v + H dv``, ``w' = w + H dw``,
-``p' = p + v' dt``, ``R' = exp([w' dt]x) R``. Activations are predicted as a residual,
-``act' = clamp(act + dact, 0, 1)``: MuJoCo's activation dynamics is a first-order lag towards the
-excitation, so the change is a smooth, nearly state-independent function of ``(act, u)`` that is
-easy to fit; the residual makes "no change" the zero output (small error from the first update),
-and the clamp enforces the muscles' ``actrange`` [0, 1] exactly.
+``p' = p + v' dt``, ``R' = exp([w' dt]x) R``.
+
+Activations: by default (``activation="analytic"``) the next activation is *computed*, not
+learned: MuJoCo's muscle activation dynamics (``dyntype muscle``: a first-order lag with
+activation-dependent time constants, Euler-integrated over the physics substeps and clamped to
+``actrange``) is known exactly from the model, costs a few element-wise ops, and gives the policy
+exact gradients through the one path by which excitations act on the body. A learned residual on
+(act, u) needs thousands of updates to get close (0.5 std one-step error after 1500 updates in a
+test on recorded humanoid data). The computed next activation is also fed to the network, which
+then only has to learn the body's response. ``activation="learned"`` (used when the model's
+actuators are not all MuJoCo muscles) predicts a residual, ``act' = clamp(act + dact, 0, 1)``:
+"no change" is then the zero output and the clamp enforces the [0, 1] range.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
 import torch
 from torch import nn
 
@@ -54,9 +64,67 @@ def exp_so3(w: torch.Tensor) -> torch.Tensor:
     return eye + a * k + b * (k @ k)
 
 
+def _smoothstep5(x: torch.Tensor) -> torch.Tensor:
+    """MuJoCo's ``mju_sigmoid``: quintic smooth step from 0 (x <= 0) to 1 (x >= 1)."""
+    x = x.clamp(0.0, 1.0)
+    return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
+
+
+class MuscleActivation(nn.Module):
+    """MuJoCo muscle activation dynamics (``mju_muscleDynamics``) over one control step:
+    ``substeps`` explicit Euler steps of ``timestep`` with the excitation held constant, each
+    followed by the clamp of limited actuators to their ``actrange``."""
+
+    def __init__(self, tau_act, tau_deact, smooth, timestep: float, substeps: int, act_lo, act_hi, limited) -> None:
+        super().__init__()
+        f = lambda x: torch.as_tensor(np.asarray(x, dtype=np.float32))  # noqa: E731
+        self.register_buffer("tau_act", f(tau_act))
+        self.register_buffer("tau_deact", f(tau_deact))
+        self.register_buffer("smooth", f(smooth))
+        lim = np.asarray(limited, bool)
+        self.register_buffer("lo", f(np.where(lim, act_lo, -np.inf)))
+        self.register_buffer("hi", f(np.where(lim, act_hi, np.inf)))
+        self.timestep = float(timestep)
+        self.substeps = int(substeps)
+        self.all_hard = bool((self.smooth < 1e-15).all())
+
+    @classmethod
+    def from_mujoco(cls, model: Any, substeps: int) -> "MuscleActivation | None":
+        """Parameters of a MuJoCo model whose actuators all have ``dyntype muscle``; else None."""
+        import mujoco
+
+        if model.nu == 0 or model.na != model.nu or not (model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE).all():
+            return None
+        prm = model.actuator_dynprm
+        return cls(prm[:, 0], prm[:, 1], prm[:, 2], float(model.opt.timestep), substeps,
+                   model.actuator_actrange[:, 0], model.actuator_actrange[:, 1], model.actuator_actlimited.astype(bool))
+
+    def forward(self, act: torch.Tensor, ctrl: torch.Tensor) -> torch.Tensor:
+        u = ctrl.clamp(0.0, 1.0)
+        if self.all_hard:  # the common case (no smoothing): fewer ops
+            for _ in range(self.substeps):
+                g = 0.5 + 1.5 * act.clamp(0.0, 1.0)
+                d = u - act
+                tau = torch.where(d > 0, self.tau_act * g, self.tau_deact / g)
+                act = torch.maximum(torch.minimum(act + self.timestep * d / tau, self.hi), self.lo)
+            return act
+        hard = self.smooth < 1e-15
+        for _ in range(self.substeps):
+            a = act.clamp(0.0, 1.0)
+            tau_a = self.tau_act * (0.5 + 1.5 * a)
+            tau_d = self.tau_deact / (0.5 + 1.5 * a)
+            d = u - act
+            soft = tau_d + (tau_a - tau_d) * _smoothstep5(d / torch.where(hard, 1.0, self.smooth) + 0.5)
+            tau = torch.where(hard, torch.where(d > 0, tau_a, tau_d), soft)
+            act = act + self.timestep * d / tau.clamp_min(1e-15)
+            act = torch.maximum(torch.minimum(act, self.hi), self.lo)
+        return act
+
+
 class WorldModel(nn.Module):
-    """``f(s, a)``: 4 x hidden ELU MLP with LayerNorm predicting heading-frame velocity changes,
-    activation changes and the step's scaled energy; positions/orientations are integrated."""
+    """``f(s, a)``: 4 x hidden ELU MLP with LayerNorm predicting heading-frame velocity changes
+    (and, without an activation model, activation changes) plus the step's scaled energy;
+    positions and orientations are integrated (see the module docstring)."""
 
     def __init__(
         self,
@@ -67,16 +135,20 @@ class WorldModel(nn.Module):
         layers: int = 4,
         min_std: float = 1e-2,
         delta_min_std: float = 1e-4,
+        activation: MuscleActivation | None = None,
     ) -> None:
         super().__init__()
         self.layout = layout
         nb, nm = layout.n_bodies, layout.n_muscles
-        self.out_dim = nb * 6 + nm + 1
+        self.activation = activation
+        self.learned_act = activation is None
+        self.out_dim = nb * 6 + (nm if self.learned_act else 0) + 1
         self.dt = float(dt)
         self.energy_scale = float(energy_scale)
         self.state_norm = RunningNorm(layout.state_dim, min_std=min_std)
         self.delta_norm = RunningNorm(self.out_dim, min_std=delta_min_std, clip=0.0)
-        self.net = mlp(layout.state_dim + nm, hidden, layers, self.out_dim, layer_norm=True)
+        in_dim = layout.state_dim + nm + (0 if self.learned_act else nm)
+        self.net = mlp(in_dim, hidden, layers, self.out_dim, layer_norm=True)
         self.bf16 = False  # run the MLP (only) under bfloat16 autocast; geometry stays float32
         with torch.no_grad():  # start near "no change" (normalised output ~ 0)
             self.net[-1].weight.mul_(0.1)
@@ -93,9 +165,10 @@ class WorldModel(nn.Module):
         dv = (ht @ (lin2 - lin).unsqueeze(-1)).squeeze(-1)
         dw = (ht @ (ang2 - ang).unsqueeze(-1)).squeeze(-1)
         lead = s.shape[:-1]
-        return torch.cat(
-            [dv.reshape(*lead, -1), dw.reshape(*lead, -1), act2 - act, energy_scaled.unsqueeze(-1)], -1
-        )
+        parts = [dv.reshape(*lead, -1), dw.reshape(*lead, -1)]
+        if self.learned_act:
+            parts.append(act2 - act)
+        return torch.cat([*parts, energy_scaled.unsqueeze(-1)], -1)
 
     @torch.no_grad()
     def update_normalizers(self, s: torch.Tensor, s_next: torch.Tensor, energy_scaled: torch.Tensor) -> None:
@@ -104,8 +177,9 @@ class WorldModel(nn.Module):
         self.delta_norm.update(self.delta_targets(s, s_next, energy_scaled))
 
     # --------------------------------------------------------------- dynamics
-    def integrate(self, s: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
-        """Next simulation state from ``s`` and un-normalised heading-frame deltas."""
+    def integrate(self, s: torch.Tensor, delta: torch.Tensor, next_act: torch.Tensor | None = None) -> torch.Tensor:
+        """Next simulation state from ``s`` and un-normalised heading-frame deltas; the next
+        activations are ``next_act`` when given, else ``clamp(act + dact, 0, 1)``."""
         lay = self.layout
         nb, nm = lay.n_bodies, lay.n_muscles
         pos, rot, lin, ang, act = sf.split(s, lay)
@@ -114,30 +188,47 @@ class WorldModel(nn.Module):
         h = sf.heading_matrix(c, si).unsqueeze(-3)  # (..., 1, 3, 3)
         dv = delta[..., : nb * 3].reshape(*lead, nb, 3, 1)
         dw = delta[..., nb * 3 : nb * 6].reshape(*lead, nb, 3, 1)
-        dact = delta[..., nb * 6 : nb * 6 + nm]
         lin2 = lin + (h @ dv).squeeze(-1)
         ang2 = ang + (h @ dw).squeeze(-1)
         pos2 = pos + lin2 * self.dt
         rot2 = exp_so3(ang2 * self.dt) @ rot
-        act2 = (act + dact).clamp(0.0, 1.0)
+        act2 = next_act if next_act is not None else (act + delta[..., nb * 6 : nb * 6 + nm]).clamp(0.0, 1.0)
         return sf.join(pos2, rot2, lin2, ang2, act2)
 
-    def forward(self, s: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One control step: ``(next sim_state, scaled energy of the step)``."""
-        x = torch.cat([self.state_norm(sf.state_features(s, self.layout)), action.to(s.dtype)], -1)
+    def forward(
+        self, s: torch.Tensor, action: torch.Tensor, data_activations: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One control step: ``(next sim_state, scaled energy of the step)``.
+
+        ``data_activations``: the activations in ``s`` and ``action`` come from recorded data (world
+        model training), so the analytic activation step needs no gradient; this skips recording
+        it (the policy stage must leave it False)."""
+        action = action.to(s.dtype)
+        parts = [self.state_norm(sf.state_features(s, self.layout)), action]
+        next_act = None
+        if not self.learned_act:
+            act = sf.split(s, self.layout)[4]
+            if data_activations:
+                with torch.no_grad():
+                    next_act = self.activation(act.detach(), action.detach())
+            else:
+                next_act = self.activation(act, action)
+            parts.append(next_act)
+        x = torch.cat(parts, -1)
         with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.bf16):
             y = self.net(x)
-        y = y.to(s.dtype)
-        delta = self.delta_norm.denormalize(y)
-        return self.integrate(s, delta), delta[..., -1]
+        delta = self.delta_norm.denormalize(y.to(s.dtype))
+        return self.integrate(s, delta, next_act), delta[..., -1]
 
     # --------------------------------------------------------------- training
-    def rollout(self, s0: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def rollout(
+        self, s0: torch.Tensor, actions: torch.Tensor, data_activations: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Open-loop rollout: ``s0`` (B, S), ``actions`` (k, B, A) -> states (k, B, S), energies (k, B)."""
         states, energies = [], []
         s = s0
         for a in actions:
-            s, e = self(s, a)
+            s, e = self(s, a, data_activations)
             states.append(s)
             energies.append(e)
         return torch.stack(states), torch.stack(energies)
@@ -157,7 +248,7 @@ class WorldModel(nn.Module):
         error in its std. Also returns the per-group error of the first step in std units
         (``err1_<group>``) and the whole-rollout error (``errk_<group>``).
         """
-        pred, e_pred = self.rollout(states[0], actions)
+        pred, e_pred = self.rollout(states[0], actions, data_activations=True)
         f_std = self.state_norm.std
         e_std = self.delta_norm.std[-1]
         f_err = (sf.state_features(pred, self.layout) - sf.state_features(states[1:], self.layout)).abs() / f_std

@@ -52,3 +52,21 @@ def test_feature_groups_cover_state():
     layout = LAYOUTS[0]
     groups = sf.feature_groups(layout)
     assert sum(g.stop - g.start for g in groups.values()) == layout.state_dim
+
+
+def test_features_match_real_env_observation():
+    import gymnasium as gym
+
+    import freemusco_envs  # noqa: F401
+
+    env = gym.make("FreeMusco/Humanoid-v0")
+    layout = env.unwrapped.layout
+    obs, info = env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        obs, _, _, _, info = env.step(rng.uniform(0, 0.3, env.action_space.shape).astype(np.float32))
+        s = torch.from_numpy(info["sim_state"])
+        g = torch.from_numpy(env.unwrapped.goal_vector)
+        expected = torch.cat([sf.state_features(s, layout), sf.goal_features(s, g, layout)]).float().numpy()
+        np.testing.assert_allclose(obs, expected, atol=1e-5)
+    env.close()

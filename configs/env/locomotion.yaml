@@ -3,6 +3,8 @@
 default:
   timestep: 0.002            # physics step (s): 500 Hz
   frame_skip: 15             # physics steps per control step: 0.03 s, ~33 Hz
+  integrator: Euler          # MuJoCo integrator for build_model: Euler (semi-implicit, joint damping
+                             # implicit; ~1.2-1.4x faster mj_step), implicitfast, implicit or RK4
   max_episode_steps: 1000    # TimeLimit for the registered ids (30 s)
   reset_noise_scale: 0.02    # joint-angle noise at reset (rad)
   random_initial_heading: true

@@ -22,7 +22,8 @@ networks:                    # prior, posterior, decoder
   experts: 6
   gate_hidden: 64
   gate_layers: 2
-  min_std: 0.01              # floor of the running std used to normalise inputs
+  min_std: 0.01              # floor of the running std used to normalise state features
+  goal_min_std: 0.1          # same for goal features (recorded goal postures barely vary)
   latent_eps: !!float 1e-6   # norm clamp before projecting z onto the unit sphere
   initial_excitation: null   # null: sigmoid(0) = 0.5 at init; a number sets the output bias
 
@@ -36,9 +37,11 @@ world_model:
   grad_clip: 10.0            # max grad norm (0 = off)
   energy_weight: 1.0         # weight of the energy error (std units) vs the feature error
   min_std: 0.01              # floor of the feature std in inputs and loss
+  activation: analytic       # analytic: exact MuJoCo muscle activation dynamics | learned: residual
 
 policy:
-  lr: !!float 1e-4
+  lr: !!float 1e-3           # published: 1e-5 with 8 x 512 rollouts/iteration for 20k iterations; at
+                             # this size 1e-4 left the policy unchanged for 70 iterations, 1e-3 did not
   horizon: 32                # rollout through the world model (T)
   batch: 64
   minibatches: 2
@@ -72,7 +75,7 @@ goals:                       # goals of the policy rollouts (relative to each st
 
 collection:
   steps_per_iteration: 1024  # new transitions per iteration
-  num_envs: 4                # envs stepped together (one process when num_workers = 1)
+  num_envs: 8                # envs stepped together (one process when num_workers = 1)
   num_workers: 1             # > 1: AsyncVectorEnv with this many env processes
   action_noise: 0.05         # std of N(0, s) added to the excitations
   prior_prob: 0.4            # per episode / goal: prior instead of posterior
@@ -85,3 +88,4 @@ logging:
   save_every_minutes: 5.0
   print_every: 10            # iterations between printed summaries (tqdm shows each)
   tensorboard: true
+  save_buffer: false         # include the replay buffer in latest.pt (capacity x state size x 4 bytes)

@@ -1,0 +1,131 @@
+"""The trained decoder as an action space: ``LatentActionWrapper``.
+
+A high-level policy (a task, SB3 PPO, a hand-written script) picks a latent ``z`` every control step;
+the decoder ``pi(a | s, z)`` turns it, with the current character state, into muscle excitations
+for the wrapped locomotion env.
+
+Action space
+    ``Box(-1, 1, (latent_dim,), float32)``. The action is projected onto the unit sphere
+    (``z = a / |a|``), so only its direction matters; values outside [-1, 1] are accepted as they
+    are (the projection makes the bound irrelevant) and NaN/inf raises ``ValueError``.
+
+Zero action (documented choice)
+    A (near-)zero action, ``|a| < zero_tol`` (1e-6), has no direction. It means "default
+    behaviour": the prior's mean latent ``mu_prior(s)`` for the current state (projected onto the
+    sphere), i.e. what the controller itself would most likely do in this state. Never NaN.
+
+Observation space
+    ``Box(-inf, inf, (state_dim,), float32)``: the character state features only (the first
+    ``state_dim`` entries of the locomotion observation). The locomotion env's goal features are
+    dropped, since a latent-space policy does not follow the low-level goal. Implemented as a
+    ``gym.ActionWrapper`` (``action`` = projection + decoding) whose ``reset``/``step`` also slice
+    the observation, because the decoder needs the state of the *unsliced* observation the step
+    returned (a separate ObservationWrapper would run after the state was already dropped, so the
+    two parts must live in one wrapper anyway).
+
+``info["latent"]`` holds the unit latent used for the step. Decoding uses the controller's numpy
+fast path (no autograd) when numpy's BLAS runs one thread (``latent_controller.threads.limit_threads(1)``,
+which the task CLIs call), and torch under ``inference_mode`` otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from latent_controller.controller import LatentController
+
+ZERO_TOL = 1e-6
+
+
+def as_controller(controller: LatentController | str | os.PathLike) -> LatentController:
+    """A LatentController, loading it when given a checkpoint path."""
+    if isinstance(controller, LatentController):
+        return controller
+    if isinstance(controller, (str, os.PathLike)):
+        return LatentController.load(controller)
+    raise TypeError(f"controller must be a LatentController or a checkpoint path, got {type(controller).__name__}")
+
+
+class LatentActionWrapper(gym.ActionWrapper):
+    """Latent ``z`` in, muscle excitations out; observation = character state (see module doc)."""
+
+    def __init__(self, env: gym.Env, controller: LatentController | str | os.PathLike,
+                 zero_tol: float = ZERO_TOL) -> None:
+        super().__init__(env)
+        self.controller = as_controller(controller)
+        self.controller.check_env(env)
+        self.controller.eval()
+        self.state_dim = int(self.controller.state_dim)
+        self.latent_dim = int(self.controller.latent_dim)
+        self.zero_tol = float(zero_tol)
+        obs_shape = env.observation_space.shape
+        if obs_shape is None or obs_shape[0] < self.state_dim:
+            raise ValueError(f"env observation {obs_shape} is shorter than the controller's state_dim {self.state_dim}")
+        self.action_space = spaces.Box(-1.0, 1.0, (self.latent_dim,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self.state_dim,), np.float32)
+        self._state: np.ndarray | None = None
+        self.last_latent = np.zeros(self.latent_dim, np.float32)
+        self.last_excitation: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ latents
+    @property
+    def state(self) -> np.ndarray:
+        """Current character state features (float32, ``(state_dim,)``)."""
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        return self._state
+
+    @torch.inference_mode()
+    def prior_latent(self, state: np.ndarray | None = None) -> np.ndarray:
+        """Unit-norm prior mean latent ``mu_prior(s) / |mu_prior(s)|`` (the zero-action default)."""
+        c = self.controller
+        s = self.state if state is None else np.asarray(state, np.float32)
+        t = torch.from_numpy(np.ascontiguousarray(s[None])).to(c.state_norm.mean.device)
+        mu = c.prior(c.state_norm(t))[0].detach().cpu().numpy().astype(np.float32)
+        n = float(np.linalg.norm(mu))
+        if not np.isfinite(n) or n < self.zero_tol:  # degenerate prior: any fixed direction will do
+            mu = np.zeros(self.latent_dim, np.float32)
+            mu[0], n = 1.0, 1.0
+        return mu / n
+
+    def latent(self, action: Any) -> np.ndarray:
+        """The unit latent an action stands for (projection, zero-action rule, NaN check)."""
+        a = np.asarray(action, dtype=np.float32)
+        if a.shape != (self.latent_dim,):
+            if a.size != self.latent_dim:
+                raise ValueError(f"latent action must have shape ({self.latent_dim},), got {np.shape(action)}")
+            a = a.reshape(self.latent_dim)  # e.g. (1, latent_dim) from a batched policy
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a))
+            raise ValueError(f"latent action contains NaN/inf at index {bad.tolist()[:5]}")
+        n = float(np.sqrt(np.dot(a, a)))
+        if n < self.zero_tol:
+            return self.prior_latent()
+        return a / n
+
+    def action(self, action: Any) -> np.ndarray:
+        z = self.latent(action)
+        self.last_latent = z
+        exc = self.controller.decode(self.state, z)
+        self.last_excitation = exc
+        return exc
+
+    # ------------------------------------------------------------------ gym API
+    def _keep(self, obs: np.ndarray) -> np.ndarray:
+        self._state = np.asarray(obs[: self.state_dim], dtype=np.float32)
+        return self._state.copy()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        return self._keep(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(self.action(action))
+        info["latent"] = self.last_latent.copy()
+        return self._keep(obs), reward, terminated, truncated, info

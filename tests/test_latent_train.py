@@ -1,0 +1,136 @@
+"""End-to-end training CLI on a real character with tiny sizes: checkpoint, reload, resume,
+reproducibility, mismatch errors, clean stop on SIGTERM."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from latent_controller.config import ConfigError, load_config
+from latent_controller.controller import LatentController
+from latent_controller.train import main
+
+ROOT = Path(__file__).resolve().parents[1]
+CFG = str(ROOT / "configs/latent/humanoid.yaml")
+TINY = [
+    "networks.hidden=16", "networks.latent_dim=8", "networks.gate_hidden=8", "world_model.hidden=16",
+    "world_model.batch=16", "world_model.minibatches=2", "world_model.rollout=4", "policy.batch=8",
+    "policy.horizon=4", "policy.minibatches=2", "policy.start_iteration=0", "collection.steps_per_iteration=48",
+    "collection.warmup_steps=48", "collection.num_envs=2", "buffer.capacity=2000",
+]
+
+
+def run(out, *extra):
+    args = ["--config", CFG, "--out", str(out), "--no-progress"]
+    for s in TINY:
+        args += ["--set", s]
+    return main(args + list(extra))
+
+
+def test_train_checkpoint_reload_resume(tmp_path):
+    out = tmp_path / "run"
+    summary = run(out, "--iterations", "2")
+    assert summary["iteration"] == 2 and summary["reason"] == "iterations"
+    ckpt = out / "latest.pt"
+    assert ckpt.exists() and (out / "controller.pt").exists() and (out / "config.yaml").exists()
+    assert any((out / "tb").iterdir())
+    rows = [json.loads(line) for line in open(out / "metrics.jsonl")]
+    assert [r["iteration"] for r in rows] == [1, 2]
+    assert rows[-1]["policy/objective"] is not None and rows[-1]["wm/err1_vel"] is not None
+    assert len(open(out / "metrics.csv").read().splitlines()) == 3
+
+    trained = summary["controller"]
+    obs = np.random.default_rng(0).normal(size=(5, trained.state_dim + trained.goal_dim)).astype(np.float32)
+    for path in (ckpt, out / "controller.pt"):
+        loaded = LatentController.load(path)
+        np.testing.assert_array_equal(loaded.act(obs), trained.act(obs))
+        np.testing.assert_array_equal(loaded.act(obs[0]), trained.act(obs[0]))
+
+    step_before = _opt_steps(ckpt)
+    assert step_before == 2 * 2  # 2 iterations x 2 minibatches
+    with pytest.raises(SystemExit, match="--resume"):
+        run(out, "--iterations", "3")
+    summary = run(out, "--iterations", "3", "--resume", "--set", "policy.lr=0.0005")
+    assert summary["iteration"] == 3 and summary["iterations"] == 1
+    assert _opt_steps(ckpt) == step_before + 2
+    assert torch.load(ckpt, weights_only=True)["training"]["opt_policy"]["param_groups"][0]["lr"] == 0.0005
+    assert [json.loads(line)["iteration"] for line in open(out / "metrics.jsonl")] == [1, 2, 3]
+
+    # another character's config on this run's checkpoint: clear error
+    with pytest.raises(ValueError, match="character"):
+        main(["--config", str(ROOT / "configs/latent/chimanoid.yaml"), "--out", str(out), "--resume", "--no-progress",
+              "--iterations", "4"] + [x for s in TINY for x in ("--set", s)])
+    # other network sizes: clear error
+    with pytest.raises(ValueError, match="network config"):
+        run(out, "--iterations", "4", "--resume", "--set", "networks.hidden=24")
+
+
+def _opt_steps(path):
+    st = torch.load(path, weights_only=True)["training"]["opt_policy"]["state"]
+    return int(next(iter(st.values()))["step"])
+
+
+def test_same_seed_same_result(tmp_path):
+    a = run(tmp_path / "a", "--iterations", "2", "--seed", "7")["controller"]
+    b = run(tmp_path / "b", "--iterations", "2", "--seed", "7")["controller"]
+    c = run(tmp_path / "c", "--iterations", "2", "--seed", "8")["controller"]
+    sa, sb, sc = a.state_dict(), b.state_dict(), c.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert not all(torch.equal(sa[k], sc[k]) for k in sa)
+
+
+def test_resume_with_saved_buffer(tmp_path):
+    sets = ["--set", "logging.save_buffer=true", "--set", "collection.warmup_steps=96"]
+    first = run(tmp_path / "buf", "--iterations", "1", *sets)
+    assert first["last"]["collect/transitions"] >= 96
+    data = torch.load(tmp_path / "buf" / "latest.pt", weights_only=True)["training"]["buffer"]
+    assert int(data["linked"].sum()) >= 96
+    summary = run(tmp_path / "buf", "--iterations", "2", "--resume", *sets)
+    # the restored buffer already holds the warm-up: only steps_per_iteration (48) are collected
+    assert summary["last"]["collect/transitions"] < 96 and summary["last"]["buffer"] >= 96 + 48
+
+
+def test_hours_budget_stops_cleanly(tmp_path):
+    summary = run(tmp_path / "h", "--hours", "0.00001")
+    assert summary["reason"] == "hours" and summary["iteration"] >= 1
+    assert (tmp_path / "h" / "latest.pt").exists()
+
+
+def test_config_errors():
+    with pytest.raises(ConfigError, match="policy.lrr"):
+        load_config(CFG, {"policy.lrr": 1.0})
+    with pytest.raises(ConfigError, match="form"):
+        load_config(CFG, {"objective.terms.vel.form": "mean"})
+    cfg = load_config(str(ROOT / "configs/latent/paper.yaml"))
+    assert cfg["networks"]["hidden"] == 512 and cfg["policy"]["lr"] == pytest.approx(1e-5)
+    for name in ("humanoid", "chimanoid", "ostrich"):
+        assert load_config(str(ROOT / f"configs/latent/{name}.yaml"))["env"]["character"] == name
+
+
+def test_sigterm_saves_and_exits(tmp_path):
+    out = tmp_path / "sig"
+    cmd = [sys.executable, "-m", "latent_controller.train", "--config", CFG, "--out", str(out), "--no-progress"]
+    cmd += [x for s in TINY for x in ("--set", s)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        deadline = time.time() + 120
+        log = out / "metrics.jsonl"
+        while time.time() < deadline and proc.poll() is None and not (log.exists() and log.read_text().strip()):
+            time.sleep(0.2)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        text, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, text
+    assert "stopped (SIGTERM)" in text
+    assert torch.load(out / "latest.pt", weights_only=True)["training"]["iteration"] >= 1

@@ -1,0 +1,144 @@
+"""LatentActionWrapper: spaces, unit-sphere projection, zero/NaN actions, observation, speed;
+and the latent_controller.sample CLI."""
+
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import freemusco_envs  # noqa: F401
+from freemusco_envs.locomotion import LocomotionEnv
+from latent_controller import LatentController
+from latent_controller.threads import limit_threads
+from latent_controller.wrappers import LatentActionWrapper
+
+SMALL = {"hidden": 32, "latent_dim": 8, "gate_hidden": 16}
+
+
+@pytest.fixture(scope="module")
+def loco():
+    env = LocomotionEnv(character="chimanoid")
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def ctrl(loco):
+    torch.manual_seed(0)
+    c = LatentController.from_env(loco, SMALL)
+    torch.nn.init.normal_(c.prior.net[-1].weight, std=0.5)  # a non-trivial prior mean
+    return c.eval()
+
+
+@pytest.fixture
+def wrapped(loco, ctrl):
+    w = LatentActionWrapper(loco, ctrl)
+    w.reset(seed=0)
+    return w
+
+
+def test_spaces_and_observation_drops_goal_features(loco, ctrl):
+    w = LatentActionWrapper(loco, ctrl)
+    assert w.action_space == gym.spaces.Box(-1, 1, (8,), np.float32)
+    assert w.observation_space.shape == (loco.state_dim,) and w.observation_space.dtype == np.float32
+    obs, _ = w.reset(seed=3)
+    full, _ = loco.reset(seed=3)  # same seed: same start; the wrapper keeps only the state part
+    assert obs.shape == (loco.state_dim,) and obs.dtype == np.float32
+    np.testing.assert_array_equal(obs, full[: loco.state_dim])
+    obs2, _, _, _, info = w.step(w.action_space.sample())
+    assert w.observation_space.contains(obs2) and info["latent"].shape == (8,)
+
+
+def test_unit_sphere_projection(wrapped, ctrl):
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-1, 1, 8).astype(np.float32)
+    z = wrapped.latent(a)
+    np.testing.assert_allclose(np.linalg.norm(z), 1.0, rtol=1e-6)
+    np.testing.assert_allclose(z, a / np.linalg.norm(a), rtol=1e-6)
+    exc = wrapped.action(a)
+    np.testing.assert_allclose(exc, wrapped.action(0.3 * a), atol=1e-6)  # only the direction matters
+    np.testing.assert_allclose(exc, ctrl.decode(wrapped.state, z), atol=1e-6)
+    assert exc.shape == (ctrl.action_dim,) and (exc >= 0).all() and (exc <= 1).all()
+    _, _, _, _, info = wrapped.step(a)
+    np.testing.assert_allclose(info["latent"], z, rtol=1e-6)
+
+
+def test_zero_action_uses_prior_mean_and_is_finite(wrapped):
+    for zero in (np.zeros(8, np.float32), np.full(8, 1e-9, np.float32)):
+        z = wrapped.latent(zero)
+        assert np.isfinite(z).all()
+        np.testing.assert_allclose(np.linalg.norm(z), 1.0, rtol=1e-5)
+        np.testing.assert_allclose(z, wrapped.prior_latent(), atol=1e-6)
+        obs, r, term, trunc, info = wrapped.step(zero)
+        assert np.isfinite(obs).all() and np.isfinite(wrapped.last_excitation).all()
+
+
+def test_nan_inf_and_bad_shape_raise(wrapped):
+    a = np.zeros(8, np.float32)
+    a[2] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        wrapped.step(a)
+    a[2] = np.inf
+    with pytest.raises(ValueError, match="NaN/inf"):
+        wrapped.step(a)
+    with pytest.raises(ValueError, match="shape"):
+        wrapped.step(np.ones(5, np.float32))
+    wrapped.step(np.ones((1, 8), np.float32))  # a batch of one is accepted
+
+
+def test_check_env_on_construction(ctrl):
+    other = LocomotionEnv(character="humanoid")
+    with pytest.raises(ValueError, match="chimanoid.*humanoid"):
+        LatentActionWrapper(other, ctrl)
+    other.close()
+
+
+def test_checkpoint_path_accepted(loco, ctrl, tmp_path):
+    ctrl.save(tmp_path / "c.pt")
+    w = LatentActionWrapper(loco, tmp_path / "c.pt")
+    obs, _ = w.reset(seed=0)
+    assert w.latent_dim == 8 and obs.shape == (loco.state_dim,)
+
+
+def test_speed_with_full_size_decoder(loco):
+    """Target >= 300 env steps/s with the full-size decoder on one core; asserted loosely (shared CPU)."""
+    limit_threads(1)
+    c = LatentController.from_env(loco, {}).eval()
+    w = LatentActionWrapper(loco, c)
+    w.reset(seed=0)
+    a = np.random.default_rng(0).uniform(-1, 1, (200, c.latent_dim)).astype(np.float32)
+    for i in range(10):
+        w.step(a[i])
+    t, n = time.perf_counter(), 0
+    for x in a:
+        _, _, term, trunc, _ = w.step(x)
+        n += 1
+        if term or trunc:
+            w.reset()
+    rate = n / (time.perf_counter() - t)
+    print(f"LatentActionWrapper(chimanoid): {rate:.0f} env steps/s")
+    assert rate > 100
+
+
+def test_sample_cli_writes_video(loco, ctrl, tmp_path):
+    from latent_controller import sample
+
+    ctrl.save(tmp_path / "c.pt")
+    out = tmp_path / "s.mp4"
+    res = sample.main(["--character", "chimanoid", "--checkpoint", str(tmp_path / "c.pt"), "--video", str(out),
+                       "--n", "2", "--seconds-per-latent", "0.06", "--width", "96", "--height", "64"])
+    assert out.is_file() and out.stat().st_size > 0 and res["frames"] == 4
+    np.testing.assert_allclose(np.linalg.norm(res["latents"], axis=1), 1.0, rtol=1e-5)
+
+
+def test_load_pretrained_missing_names_path_and_command(monkeypatch, tmp_path):
+    import latent_controller
+
+    monkeypatch.setattr(latent_controller, "PRETRAINED_DIR", tmp_path)
+    with pytest.raises(FileNotFoundError) as e:
+        latent_controller.load_pretrained("chimanoid")
+    msg = str(e.value)
+    assert str(tmp_path / "chimanoid.pt") in msg
+    assert "python -m latent_controller.train --config configs/latent/chimanoid.yaml --out runs/chimanoid" in msg
