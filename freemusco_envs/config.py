@@ -16,32 +16,41 @@ def config_dir() -> Path:
     return Path(override) if override else Path(__file__).resolve().parents[1] / "configs"
 
 
+class ConfigError(ValueError):
+    """An invalid config: a missing file, an unknown key, a bad value or a ``base`` cycle."""
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"config file not found: {path}")
+        raise ConfigError(f"config file not found: {path}")
     with open(path) as f:
         data = yaml.safe_load(f) or {}
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
     return data
 
 
-def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any], *, where: str = "config",
-               strict: bool = True) -> dict[str, Any]:
+def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any], *, where: str = "",
+               strict: bool = True, free_form: frozenset[str] | set[str] = frozenset()) -> dict[str, Any]:
     """Recursively merge ``override`` into a copy of ``base``.
 
-    With ``strict`` a key of ``override`` that ``base`` lacks is an error naming its dotted path,
-    so a typo in a config never silently does nothing.
+    With ``strict`` a key of ``override`` that ``base`` lacks is a ``ConfigError`` naming its
+    dotted path, so a typo in a config never silently does nothing; mappings whose dotted path is
+    in ``free_form`` accept any key.
     """
     out = copy.deepcopy(dict(base))
     for key, value in override.items():
+        path = f"{where}.{key}" if where else str(key)
         if key not in out:
-            if strict:
-                raise KeyError(f"{where}: unknown key '{key}' (valid: {', '.join(sorted(map(str, out)))})")
+            if strict and where not in free_form:
+                valid = ", ".join(sorted(map(str, out))) or "(none)"
+                raise ConfigError(f"unknown config key '{path}' (valid keys here: {valid})")
             out[key] = copy.deepcopy(value)
         elif isinstance(out[key], dict) and isinstance(value, Mapping):
-            out[key] = deep_merge(out[key], value, where=f"{where}.{key}", strict=strict)
+            out[key] = deep_merge(out[key], value, where=path, strict=strict, free_form=free_form)
+        elif isinstance(out[key], dict) and value is not None and path not in free_form:
+            raise ConfigError(f"config key '{path}' must be a mapping, got {value!r}")
         else:
             out[key] = copy.deepcopy(value)
     return out
@@ -54,7 +63,13 @@ def load_env_config(character: str, overrides: Mapping[str, Any] | None = None) 
     raw = load_yaml(path)
     cfg = raw["default"]
     block = raw.get(character) or {}
-    cfg = deep_merge(cfg, block, where=f"{path.name}:{character}")
+    try:
+        cfg = deep_merge(cfg, block)
+    except ConfigError as err:
+        raise ConfigError(f"{path.name}, block '{character}': {err}") from None
     if overrides:
-        cfg = deep_merge(cfg, overrides, where="env kwargs")
+        try:
+            cfg = deep_merge(cfg, overrides)
+        except ConfigError as err:
+            raise ConfigError(f"env kwargs: {err}") from None
     return cfg

@@ -218,7 +218,8 @@ class SingleStateFeatures:
         self._goal = self._buf[S:]
         brot = self._buf[3 * nb: 12 * nb].reshape(nb, 3, 3)
         self._brot0_t, self._brot_rest = brot[0].T, brot[1:, :, :2]
-        self._posture = np.zeros((max(nb - 1, 0), 3, 2))
+        self.posture_shape = (max(nb - 1, 0), 3, 2)  # of last_posture()
+        self._posture = np.zeros(self.posture_shape)
 
         self._data = data
         if data is not None:

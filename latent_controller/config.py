@@ -8,47 +8,26 @@ lists every valid key: an unknown key anywhere is a ``ConfigError`` naming its d
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
 
+from freemusco_envs.config import ConfigError, deep_merge, load_yaml
+
+__all__ = ["ConfigError", "load_config", "parse_set", "validate"]
+
 DEFAULT_PATH = Path(__file__).resolve().parents[1] / "configs" / "latent" / "default.yaml"
 FREE_FORM = {"env.kwargs"}  # mappings whose keys are not checked
 
 
-class ConfigError(ValueError):
-    """An invalid training config (unknown key, bad value, base cycle)."""
-
-
 def _read(path: Path) -> dict[str, Any]:
-    if not path.is_file():
-        raise ConfigError(f"config file not found: {path}")
-    with open(path) as f:
-        data = yaml.safe_load(f) or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    return data
+    return load_yaml(path)
 
 
 def merge(base: Mapping[str, Any], override: Mapping[str, Any], where: str = "", strict: bool = True) -> dict[str, Any]:
     """Recursive merge of ``override`` onto a copy of ``base``; with ``strict`` unknown keys raise."""
-    out = copy.deepcopy(dict(base))
-    for key, value in override.items():
-        path = f"{where}.{key}" if where else str(key)
-        if key not in out:
-            if strict and where not in FREE_FORM:
-                valid = ", ".join(sorted(map(str, out))) or "(none)"
-                raise ConfigError(f"unknown config key '{path}' (valid keys here: {valid})")
-            out[key] = copy.deepcopy(value)
-        elif isinstance(out[key], dict) and isinstance(value, Mapping):
-            out[key] = merge(out[key], value, path, strict)
-        elif isinstance(out[key], dict) and value is not None and path not in FREE_FORM:
-            raise ConfigError(f"config key '{path}' must be a mapping, got {value!r}")
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
+    return deep_merge(base, override, where=where, strict=strict, free_form=FREE_FORM)
 
 
 def _resolve(path: Path, seen: tuple[Path, ...]) -> dict[str, Any]:

@@ -219,6 +219,6 @@ def test_timestep_override():
     e = gym.make(IDS["humanoid"], timestep=0.001, frame_skip=30)
     assert e.unwrapped.model.opt.timestep == 0.001
     assert math.isclose(e.unwrapped.dt, 0.03)
-    with pytest.raises(KeyError, match="unknown key"):
+    with pytest.raises(ValueError, match="unknown config key 'frame_skp'"):
         gym.make(IDS["humanoid"], frame_skp=3)
     e.close()

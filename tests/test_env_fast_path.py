@@ -197,3 +197,33 @@ def test_step_outputs_equal_general_formulas(character):
             env.reset()
     assert seen_contact
     env.close()
+
+
+def test_integrator_is_a_config_key():
+    from freemusco_envs.config import load_env_config
+
+    assert load_env_config("humanoid")["integrator"] == "Euler"
+    names = {"Euler": mujoco.mjtIntegrator.mjINT_EULER, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+    e = gym.make("FreeMusco/Humanoid-v0").unwrapped
+    assert e.model.opt.integrator == names[e.config["integrator"]]
+    e.close()
+    e = gym.make("FreeMusco/Humanoid-v0", integrator="implicitfast").unwrapped
+    assert e.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    e.close()
+    with pytest.raises(ValueError, match="integrator"):
+        gym.make("FreeMusco/Humanoid-v0", integrator="Verlet")
+
+
+@pytest.mark.parametrize("character", CHARACTERS)
+def test_default_integrator_stable_under_random_excitation(character):
+    """3 s of full random excitation (the character falls and keeps being shaken): no warning,
+    no instability, finite outputs."""
+    env = gym.make(f"FreeMusco/{character.capitalize()}-v0").unwrapped
+    env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    for t in range(100):
+        a = rng.uniform(0, 1, env.n_muscles) if t % 3 else (rng.random(env.n_muscles) < 0.5).astype(float)
+        obs, reward, _, _, info = env.step(a.astype(np.float32))
+        assert not info["unstable"] and np.isfinite(obs).all() and math.isfinite(reward)
+    assert env.data.warning.number.sum() == 0
+    env.close()
