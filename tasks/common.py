@@ -38,7 +38,7 @@ import numpy as np
 import yaml
 from gymnasium import spaces
 
-from freemusco_envs.config import config_dir, deep_merge, load_yaml
+from freemusco_envs.config import ConfigError, config_dir, deep_merge, load_yaml
 from freemusco_envs.locomotion import LocomotionEnv
 from freemusco_envs.observation import heading
 from freemusco_envs.registration import env_id as make_env_id
@@ -58,12 +58,11 @@ def load_task_config(task: str, character: str, overrides: Mapping[str, Any] | N
     path = config_dir() / "tasks" / f"{task}.yaml"
     raw = load_yaml(path)
     cfg = raw["default"]
-    for where, block in ((f"{path.name}:{character}", raw.get(character) or {}), ("env kwargs", overrides or {})):
-        block = dict(block)
-        loco = block.pop("locomotion", None)
-        cfg = deep_merge(cfg, block, where=where)
-        if loco:
-            cfg["locomotion"] = deep_merge(cfg.get("locomotion") or {}, loco, where=f"{where}.locomotion", strict=False)
+    for label, block in ((f"{path.name}, block '{character}'", raw.get(character) or {}), ("env kwargs", overrides or {})):
+        try:
+            cfg = deep_merge(cfg, block, free_form={"locomotion"})
+        except ConfigError as err:
+            raise ConfigError(f"{label}: {err}") from None
     return cfg
 
 

@@ -109,7 +109,7 @@ def test_navigate_target_timeout_and_time_limit(ckpt):
 
 
 def test_navigate_config_errors(ckpt):
-    with pytest.raises(KeyError, match="unknown key 'reach_radiuss'"):
+    with pytest.raises(ValueError, match="unknown config key 'reach_radiuss'"):
         gym.make(NAV, checkpoint=ckpt, reach_radiuss=1.0)
     with pytest.raises(FileNotFoundError, match="nope.pt"):
         gym.make(NAV, checkpoint="/nonexistent/nope.pt")
