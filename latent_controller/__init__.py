@@ -25,7 +25,7 @@ def load_pretrained(name: str, map_location: str = "cpu") -> LatentController:
         raise FileNotFoundError(
             f"no pretrained controller for '{name}' at {path}; train one with "
             f"`python -m latent_controller.train --config configs/latent/{name}.yaml --out runs/{name}` "
-            f"and copy runs/{name}/latest.pt there (or pass a checkpoint path explicitly)"
+            f"then `python -m latent_controller.export runs/{name} {path}` (or pass a checkpoint path explicitly)"
         )
     return LatentController.load(path, map_location=map_location)
 

@@ -1,0 +1,61 @@
+"""Export a trained controller for shipping: ``python -m latent_controller.export RUN_DIR DST``.
+
+Reads ``RUN_DIR/latest.pt`` (controller + training state), keeps only the controller, stores the
+network weights in float16 (``--no-half`` keeps float32; normalisation statistics always stay
+float32) and records its provenance: iterations, environment steps, training wall-clock, the
+run's config and the commands given with ``--command`` (repeatable, in order). Loading casts
+the weights back to float32 (``LatentController.load``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+
+from latent_controller.controller import LatentController, atomic_save
+
+
+def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: list[str] | None = None) -> dict:
+    """Write the shipped checkpoint ``dst`` from the run in ``run_dir``; returns its provenance."""
+    src = Path(run_dir) / "latest.pt"
+    if not src.is_file():
+        raise FileNotFoundError(f"no training checkpoint at {src}")
+    data = torch.load(src, map_location="cpu", weights_only=True)
+    LatentController.from_checkpoint(data)  # validates before anything is written
+    training = data.pop("training", None) or {}
+    if half:
+        norm_keys = ("state_norm.", "goal_norm.")
+        data["networks"] = {
+            k: (v.half() if v.is_floating_point() and not k.startswith(norm_keys) and not k.endswith(("mean", "var", "std", "count")) else v)
+            for k, v in data["networks"].items()
+        }
+    provenance = {
+        "iterations": int(training.get("iteration", 0)),
+        "env_steps": int(training.get("env_steps", 0)),
+        "train_wall_clock_s": float(training.get("elapsed_s", 0.0)),
+        "commands": list(commands or []),
+        "weights_dtype": "float16" if half else "float32",
+    }
+    data["provenance"] = provenance
+    atomic_save(data, dst)
+    return provenance
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m latent_controller.export", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run_dir", help="training output folder (holds latest.pt)")
+    p.add_argument("dst", help="shipped checkpoint, e.g. latent_controller/pretrained/chimanoid.pt")
+    p.add_argument("--no-half", action="store_true", help="keep float32 weights")
+    p.add_argument("--command", action="append", default=[], help="a training command to record (repeatable)")
+    args = p.parse_args(argv)
+    prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command)
+    size = Path(args.dst).stat().st_size / 1e6
+    print(f"wrote {args.dst} ({size:.1f} MB): {prov['iterations']} iterations, {prov['env_steps']} env steps, "
+          f"{prov['train_wall_clock_s'] / 3600:.2f} h of training")
+
+
+if __name__ == "__main__":
+    main()

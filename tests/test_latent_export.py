@@ -1,0 +1,30 @@
+"""Shipping export: float16 weights, float32 statistics, provenance, near-identical actions."""
+
+import numpy as np
+import pytest
+import torch
+
+from latent_controller.controller import LatentController
+from latent_controller.export import export
+from tests.test_latent_train import run
+
+
+def test_export_half_and_provenance(tmp_path):
+    out = tmp_path / "run"
+    run(out, "--iterations", "1")
+    dst = tmp_path / "shipped.pt"
+    prov = export(out, dst, half=True, commands=["python -m latent_controller.train ..."])
+    assert prov["iterations"] == 1 and prov["env_steps"] > 0 and prov["commands"]
+    data = torch.load(dst, weights_only=True)
+    assert "training" not in data and data["provenance"]["weights_dtype"] == "float16"
+    nets = data["networks"]
+    assert any(v.dtype == torch.float16 for v in nets.values())
+    assert all(v.dtype != torch.float16 for k, v in nets.items() if k.startswith(("state_norm.", "goal_norm.")))
+    full, small = LatentController.load(out / "latest.pt"), LatentController.load(dst)
+    obs = np.random.default_rng(0).normal(size=(4, full.state_dim + full.goal_dim)).astype(np.float32)
+    np.testing.assert_allclose(small.act(obs), full.act(obs), atol=5e-3)
+
+
+def test_export_missing_run(tmp_path):
+    with pytest.raises(FileNotFoundError, match="latest.pt"):
+        export(tmp_path, tmp_path / "x.pt")
