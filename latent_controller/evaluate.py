@@ -926,7 +926,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     import torch
 
-    torch.set_num_threads(1)
+    from latent_controller.threads import limit_threads
+
+    limit_threads(1)  # torch and numpy's BLAS: one thread (enables the controller's numpy fast path)
     torch.manual_seed(args.seed)
     try:
         ctrl, ckpt = _load_controller(args.character, args.checkpoint)
