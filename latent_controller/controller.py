@@ -130,7 +130,7 @@ class _NumpyInference:
         for i, (w, b, ne, od) in enumerate(self.experts):
             y = (np.concatenate([h, z], 1) @ w).reshape(-1, ne, od) + b
             h = np.einsum("be,beo->bo", gate, y)
-            h = _np_elu(h) if i < last else 1.0 / (1.0 + np.exp(-h))
+            h = _np_elu(h) if i < last else 0.5 * (1.0 + np.tanh(0.5 * h))  # sigmoid without exp overflow
         return h.astype(np.float32, copy=False)
 
 

@@ -160,6 +160,8 @@ def step_lengths(contact_a, contact_b, pos_a, pos_b, direction=None) -> tuple[np
     """
     ca, cb = _bool1d(contact_a), _bool1d(contact_b)
     pa, pb = np.asarray(pos_a, float)[:, :2], np.asarray(pos_b, float)[:, :2]
+    if len(pa) < 2:  # nothing recorded (e.g. the character fell before the window)
+        return np.zeros(0), np.zeros(0)
     if direction is None:
         d = (pa[-1] - pa[0]) + (pb[-1] - pb[0])
     else:

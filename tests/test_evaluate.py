@@ -147,3 +147,11 @@ def test_turn_time_and_cli_help(capsys):
         main(["--help"])
     assert e.value.code == 0
     assert "--character" in capsys.readouterr().out
+
+
+def test_step_lengths_empty_window():
+    """A window with no samples (the character fell before it) gives no steps, not an error."""
+    from latent_controller import gait
+
+    a, b = gait.step_lengths(np.zeros(0, bool), np.zeros(0, bool), np.zeros((0, 3)), np.zeros((0, 3)))
+    assert a.size == 0 and b.size == 0
