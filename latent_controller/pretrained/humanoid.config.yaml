@@ -1,0 +1,97 @@
+env:
+  id: FreeMusco/Humanoid-v0
+  character: humanoid
+  kwargs:
+    fall_height_fraction: 0.8
+    fall_patience: 3
+    goal_ranges:
+      speed:
+      - 0.0
+      - 2.0
+seed: 1
+device: cpu
+torch_threads: 1
+bf16: false
+networks:
+  latent_dim: 64
+  sigma: 0.3
+  hidden: 256
+  prior_layers: 3
+  posterior_layers: 3
+  decoder_layers: 3
+  experts: 6
+  gate_hidden: 64
+  gate_layers: 2
+  min_std: 0.01
+  goal_min_std: 0.1
+  latent_eps: 1.0e-06
+  initial_excitation: null
+world_model:
+  hidden: 256
+  layers: 4
+  lr: 0.002
+  rollout: 8
+  batch: 256
+  minibatches: 4
+  grad_clip: 10.0
+  energy_weight: 1.0
+  min_std: 0.01
+  activation: analytic
+policy:
+  lr: 0.001
+  horizon: 24
+  batch: 64
+  minibatches: 2
+  gamma: 0.95
+  grad_clip: 1.0
+  sample_latent: true
+  start_iteration: 5
+  kl:
+    start: 0.009
+    end: 0.09
+    ramp_iterations: 4000
+objective:
+  terms:
+    vel:
+      weight: 1.0
+      form: averaged
+    dir:
+      weight: 0.5
+      form: step
+    height:
+      weight: 2.0
+      form: step
+    up:
+      weight: 0.5
+      form: averaged
+    pose:
+      weight: 0.05
+      form: averaged
+    energy:
+      weight: 0.1
+      form: step
+  action_l2: 0.001
+  action_l1: 0.01
+goals:
+  speed:
+  - 0.0
+  - 2.0
+  p_stand: 0.3
+  direction_range: 3.14159
+  p_independent_facing: 0.2
+  energy: null
+  p_rest_posture: 0.5
+collection:
+  steps_per_iteration: 1024
+  num_envs: 8
+  num_workers: 1
+  action_noise: 0.05
+  prior_prob: 0.4
+  warmup_steps: 4096
+buffer:
+  capacity: 50000
+logging:
+  save_every_minutes: 5.0
+  print_every: 10
+  tensorboard: true
+  save_buffer: false
