@@ -49,7 +49,7 @@ from freemusco_envs.characters import build_model, load_character
 from freemusco_envs.config import load_env_config
 from freemusco_envs.energy import MuscleEnergyModel, muscle_mass
 from freemusco_envs.goals import Goal, GoalRanges, GoalSampler, goal_vector
-from freemusco_envs.observation import SingleStateFeatures, StateLayout, heading, posture, read_sim_state
+from freemusco_envs.observation import SingleStateFeatures, StateLayout, posture, read_sim_state
 
 REWARD_TERMS = ("vel", "dir", "height", "up", "pose", "energy")
 
@@ -262,9 +262,7 @@ class LocomotionEnv(gym.Env):
         if unstable:
             # keep the last finite state as the observation; the episode ends here
             obs = self._observation()
-            info = self._info(self._sim_state, energy=float("nan"), terms=None, fallen=False, unstable=True,
-                              goal_in_force=goal_in_force)
-            return obs, 0.0, True, False, info
+            return obs, 0.0, True, False, self._info(self._sim_state, float("nan"), False, True, goal_in_force)
 
         energy = self.energy_model.rate_mean(ctrl, self._act_buf, self._len_buf, self._vel_buf)
         self._sim_state = sim = self._features.read()
@@ -274,20 +272,9 @@ class LocomotionEnv(gym.Env):
         reward = float(sum(terms.values()))
         self._low_steps = self._low_steps + 1 if pz < self.fall_height else 0
         fallen = self._low_steps >= self._fall_patience
-        yaw = float(np.arctan2(r10, r00))
-        info = {
-            "energy": energy,
-            "root_velocity": np.array((vx, vy)),
-            "root_speed": float(np.hypot(vx, vy)),
-            "facing": yaw,
-            "root_height": pz,
-            "contacts": self.contacts(),
-            "fallen": bool(fallen),
-            "unstable": False,
-            "sim_state": sim.copy(),
-            "goal_vector": goal_in_force.copy(),
-        }
+        info = self._info(sim, energy, fallen, False, goal_in_force, root)
         info.update(terms)
+        yaw = info["facing"]
         if not self._user_goal and self._steps >= self._next_resample:
             self._resample_goal()
         obs = self._features.last_observation(self.goal_vector, (math.cos(yaw), math.sin(yaw)))
@@ -360,24 +347,22 @@ class LocomotionEnv(gym.Env):
                 touching.add(g1)
         return {name: g in touching for name, g in self._effectors}
 
-    def _info(self, sim, energy, terms, fallen, unstable, goal_in_force) -> dict[str, Any]:
-        _, rot, lin, _, _ = self.layout.split(sim)
-        v = lin[0, :2].copy()
-        info = {
+    def _info(self, sim, energy, fallen, unstable, goal_in_force, root=None) -> dict[str, Any]:
+        """The step's ``info`` (without the reward terms); ``root`` is ``sim[self._root_idx]`` as a
+        list when the caller already has it."""
+        pz, r00, r10, _, _, _, vx, vy = sim[self._root_idx].tolist() if root is None else root
+        return {
             "energy": energy,
-            "root_velocity": v,
-            "root_speed": float(np.hypot(*v)),
-            "facing": float(heading(rot[0])),
-            "root_height": float(sim[2]),
+            "root_velocity": np.array((vx, vy)),
+            "root_speed": float(np.hypot(vx, vy)),
+            "facing": float(np.arctan2(r10, r00)),
+            "root_height": pz,
             "contacts": self.contacts(),
             "fallen": bool(fallen),
             "unstable": bool(unstable),
             "sim_state": sim.copy(),
             "goal_vector": np.asarray(goal_in_force).copy(),
         }
-        if terms is not None:
-            info.update(terms)
-        return info
 
     # ------------------------------------------------------------------ rendering
     def render(self):
