@@ -141,6 +141,22 @@ class Trainer:
         self.env_steps += res.n_transitions
         return {f"collect/{k}": v for k, v in res.stats.items()}
 
+    def _guarded_step(self, loss: torch.Tensor, opt: torch.optim.Optimizer, params, grad_clip: float,
+                      stage: str) -> float | None:
+        """Backward, clip, step; a non-finite loss or gradient skips the step (counted in
+        ``self.skipped[stage]``) so one bad batch never poisons the weights. Returns the grad norm."""
+        opt.zero_grad(set_to_none=True)
+        if not torch.isfinite(loss):
+            self.skipped[stage] += 1
+            return None
+        loss.backward()
+        gn = torch.nn.utils.clip_grad_norm_(params, grad_clip or float("inf"))
+        if not torch.isfinite(gn):
+            self.skipped[stage] += 1
+            return None
+        opt.step()
+        return float(gn)
+
     # ------------------------------------------------------------------ stage 2: world model
     def _window_tensors(self, w: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         states = torch.from_numpy(w["sim_state"]).to(self.device, torch.float32)
@@ -159,17 +175,10 @@ class Trainer:
         for _ in range(n):
             states, actions, energy = self._window_tensors(self.buffer.sample_windows(B, k, self.rng))
             loss, m = self.world_model.rollout_loss(states, actions, energy, float(c["energy_weight"]))
-            self.opt_wm.zero_grad(set_to_none=True)
-            if not torch.isfinite(loss):  # never let one bad batch poison the weights
-                self.skipped["world_model"] += 1
+            gn = self._guarded_step(loss, self.opt_wm, self.world_model.parameters(), float(c["grad_clip"]), "world_model")
+            if gn is None:
                 continue
-            loss.backward()
-            gn = torch.nn.utils.clip_grad_norm_(self.world_model.parameters(), float(c["grad_clip"]) or float("inf"))
-            if not torch.isfinite(gn):
-                self.skipped["world_model"] += 1
-                continue
-            m["grad_norm"] = float(gn)
-            self.opt_wm.step()
+            m["grad_norm"] = gn
             for key, v in m.items():
                 sums[key] = sums.get(key, 0.0) + v / n
         return {f"wm/{k}": v for k, v in sums.items()}
@@ -223,18 +232,11 @@ class Trainer:
                 obj, terms = locomotion_objective(traj, goal, self.weights, self.forms, float(c["gamma"]),
                                                   layout=self.layout, target_height=self.target_height)
                 loss = obj + klw * kl.mean()
-                self.opt_policy.zero_grad(set_to_none=True)
-                if not torch.isfinite(loss):
-                    self.skipped["policy"] += 1
+                gn = self._guarded_step(loss, self.opt_policy, self.controller.parameters(), float(c["grad_clip"]), "policy")
+                if gn is None:
                     continue
-                loss.backward()
-                m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach())}
-                gn = torch.nn.utils.clip_grad_norm_(self.controller.parameters(), float(c["grad_clip"]) or float("inf"))
-                if not torch.isfinite(gn):
-                    self.skipped["policy"] += 1
-                    continue
-                m["grad_norm"] = float(gn)
-                self.opt_policy.step()
+                m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach()),
+                     "grad_norm": gn}
                 m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
                 for key, v in m.items():
                     sums[key] = sums.get(key, 0.0) + v / n
