@@ -27,12 +27,14 @@ PolicyFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 @dataclass
 class Segment:
     """Consecutive transitions of one episode: ``states`` (L+1, S), ``actions`` (L, A),
-    ``energy`` (L,) in W/kg, ``goals`` (L, G) (the goal in force during each step)."""
+    ``energy`` (L,) in W/kg, ``goals`` (L, G) (the goal in force during each step); ``fell``: the
+    episode ended here in a fall (or an unstable simulation), not a time limit or a hand-over."""
 
     states: np.ndarray
     actions: np.ndarray
     energy: np.ndarray
     goals: np.ndarray
+    fell: bool = False
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -172,6 +174,7 @@ class VectorEnvCollector:
                 if done:
                     seg = self._tracks[j].segment()
                     if seg is not None:
+                        seg.fell = bool(fallen[j]) or bool(unstable[j])
                         segments.append(seg)
                     self._tracks[j] = _Track(sim[j])  # placeholder until the reset step
                     lengths.append(int(self._ep_len[j]))

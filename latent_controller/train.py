@@ -5,7 +5,8 @@
         [--set policy.lr=1e-4 --set networks.hidden=128 ...]
 
 Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-every-minutes`` and
-at the end, ``OUT/controller.pt`` (the controller alone) at the end, ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+at the end, ``OUT/controller.pt`` (the controller alone) at the end, ``OUT/best.pt`` (the controller
+with the best in-MuJoCo probe score so far; probes run every ``probe.every_minutes``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
 ``LatentController.load("OUT/latest.pt")`` loads the controller.
 """
@@ -149,6 +150,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     totals = {"time/collect": 0.0, "time/world_model": 0.0, "time/policy": 0.0, "time/total": 0.0}
     last: dict[str, float] = {}
     last_save = time.monotonic()
+    probe_every = float(cfg["probe"]["every_minutes"]) * 60.0
+    last_probe = time.monotonic() - (probe_every if start_iter == 0 else 0.0)
     reason = "iterations"
     try:
         while target is None or trainer.iteration < target:
@@ -161,6 +164,19 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     reason = "hours"
                     break
             last = trainer.train_iteration()
+            if probe_every > 0 and time.monotonic() - last_probe >= probe_every:
+                last.update({k: float(v) for k, v in trainer.probe().items()})
+                last_probe = time.monotonic()
+                if last["probe/score"] > trainer.best_probe_score:
+                    trainer.best_probe_score = last["probe/score"]
+                    trainer.controller.save(out / "best.pt", extra={"probe": {k: v for k, v in last.items()
+                                                                               if k.startswith(("probe/", "wm/onpolicy"))},
+                                                                     "iteration": trainer.iteration})
+                if bar is None:
+                    print(f"probe it {trainer.iteration}: stand {last['probe/stand_time_up']:.2f}s "
+                          f"walk {last['probe/walk_time_up']:.2f}s (err {last['probe/walk_speed_error']:.2f}) "
+                          f"score {last['probe/score']:.3f} | wm on-policy up@{cfg['policy']['horizon']} "
+                          f"{last.get('wm/onpolicy_up_' + str(cfg['policy']['horizon']), math.nan):.3f}", flush=True)
             log.write(last)
             log.flush_files()
             for k in totals:

@@ -8,7 +8,14 @@ Each iteration has three stages:
    recorded windows;
 3. **policy**: ``policy.minibatches`` RAdam steps of the locomotion objective on rollouts of
    ``policy.horizon`` steps through the (frozen, but differentiated) world model from buffer start
-   states, under freshly sampled goals.
+   states that are at least ``policy.start_states.min_steps_to_terminal`` steps from a fall, plus a
+   share of fresh reset states, under freshly sampled goals; the fall-risk value
+   (``latent_controller.value``, fitted on the real segments in stage 2) adds the risk of falling
+   after the horizon.
+
+A balance-first curriculum widens the speed goals (collection and policy) and ramps the energy
+weight in only while the collected fall rate stays low; :meth:`Trainer.probe` measures the
+controller in MuJoCo from reset (``probe/*``) and the world model's on-policy error.
 
 :class:`Trainer` holds everything; ``latent_controller.train`` is the command line around it.
 """
@@ -16,6 +23,7 @@ Each iteration has three stages:
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import random
 import time
@@ -31,10 +39,12 @@ from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector import VectorEnvCollector
 from latent_controller.controller import LatentController, env_metadata
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
+from latent_controller.probe import probe_keys, run_probe
 from latent_controller.threads import limit_threads
+from latent_controller.value import FallRiskLearner
 from latent_controller.world_model import GROUPS, MuscleActivation, WorldModel
 
-TRAIN_FORMAT_VERSION = 1
+TRAIN_FORMAT_VERSION = 2  # 2: fall-risk value, curriculum, best probe score, buffer "fell" flags
 
 
 def seed_everything(seed: int) -> None:
@@ -71,6 +81,7 @@ class Trainer:
             self.meta = env_metadata(env)
             self.layout = u.layout
             self.rest_posture = np.asarray(u.rest_posture, dtype=np.float64).copy()
+            self.root_height = float(u.root_height_nominal)
             ranges = u.goal_ranges
             act_model = None
             if cfg["world_model"]["activation"] == "analytic":
@@ -79,13 +90,20 @@ class Trainer:
                     raise ValueError("world_model.activation 'analytic' needs MuJoCo muscle actuators (dyntype muscle) "
                                      "on every actuator; use 'learned'")
             self.controller = LatentController.from_env(env, cfg)
+            n_reset = int(cfg["policy"]["start_states"]["reset_pool"])
+            self.reset_states = np.stack([env.reset(seed=seed * 100_003 + i)[1]["sim_state"] for i in range(n_reset)])
         finally:
             env.close()
         g = cfg["goals"]
         self.speed_range = tuple(g["speed"] if g["speed"] is not None else ranges["speed"])
         self.energy_range = tuple(g["energy"] if g["energy"] is not None else ranges["energy"])
         self.energy_scale = self.meta["energy_scale"]
-        self.target_height = self.meta["target_height"]
+        frac = cfg["objective"]["height_target_fraction"]
+        self.target_height = self.meta["target_height"] if frac is None else float(frac) * self.root_height
+        self.env_speed_range = tuple(ranges["speed"])
+        cur = cfg["curriculum"]
+        self.curriculum = {"speed_max": float(cur["speed_start"]) if cur["enabled"] else self.speed_range[1],
+                           "energy_factor": 0.0 if cur["enabled"] else 1.0, "falls_ema": math.nan}
 
         wm = cfg["world_model"]
         self.world_model = WorldModel(self.layout, self.meta["dt"], self.energy_scale, int(wm["hidden"]),
@@ -109,10 +127,46 @@ class Trainer:
         self.weights = {k: float(v["weight"]) for k, v in obj["terms"].items()}
         self.weights.update(action_l2=float(obj["action_l2"]), action_l1=float(obj["action_l1"]))
         self.forms = {k: v["form"] for k, v in obj["terms"].items()}
+        self.value = FallRiskLearner(self.layout, cfg["value"], self.device) if cfg["value"]["enabled"] else None
         self.iteration = 0
         self.env_steps = 0
-        self.skipped = {"world_model": 0, "policy": 0}  # non-finite losses skipped (cumulative)
+        self.skipped = {"world_model": 0, "policy": 0, "value": 0}  # non-finite losses skipped (cumulative)
         self.elapsed_s = 0.0
+        self.best_probe_score = -math.inf
+        self._probe_env: gym.Env | None = None
+        self._apply_curriculum()
+
+    # ------------------------------------------------------------------ curriculum
+    def _speed_range_now(self) -> tuple[float, float]:
+        lo, hi = self.speed_range
+        return lo, min(hi, max(lo, self.curriculum["speed_max"]))
+
+    def _apply_curriculum(self) -> None:
+        """Give the collection envs the current speed range (their goal sampler's)."""
+        if not self.config["curriculum"]["enabled"]:
+            return
+        lo, hi = self.env_speed_range
+        hi_now = min(hi, max(lo, self.curriculum["speed_max"]))
+        sampler = self.collector.get_attr("goal_sampler")
+        new = dataclasses.replace(sampler, ranges=dataclasses.replace(sampler.ranges, speed=(lo, hi_now)))
+        self.collector.envs.set_attr("goal_sampler", new)
+
+    def update_curriculum(self, falls_per_1k: float) -> dict[str, float]:
+        """Widen speed goals and ramp the energy weight in while the collected fall rate (an EMA of
+        falls per 1000 collected steps) is at most ``curriculum.fall_threshold``."""
+        c, cur = self.config["curriculum"], self.curriculum
+        if c["enabled"] and math.isfinite(falls_per_1k):
+            ema = cur["falls_ema"]
+            a = float(c["ema"])
+            cur["falls_ema"] = falls_per_1k if not math.isfinite(ema) else (1 - a) * ema + a * falls_per_1k
+            if cur["falls_ema"] <= float(c["fall_threshold"]):
+                old = cur["speed_max"]
+                cur["speed_max"] = min(self.speed_range[1], old + float(c["speed_step"]))
+                cur["energy_factor"] = min(1.0, cur["energy_factor"] + float(c["energy_step"]))
+                if cur["speed_max"] != old:
+                    self._apply_curriculum()
+        return {"curriculum/speed_max": self._speed_range_now()[1], "curriculum/energy_factor": cur["energy_factor"],
+                "curriculum/falls_ema": cur["falls_ema"]}
 
     # ------------------------------------------------------------------ stage 1: collect
     def _policy_fn(self, obs: np.ndarray, use_prior: np.ndarray) -> np.ndarray:
@@ -126,7 +180,7 @@ class Trainer:
         res = self.collector.collect(self._policy_fn, n_steps)
         states, nexts, energies, goal_states, goals = [], [], [], [], []
         for seg in res.segments:
-            self.buffer.add_segment(seg.states, seg.actions, seg.energy, seg.goals)
+            self.buffer.add_segment(seg.states, seg.actions, seg.energy, seg.goals, fell=seg.fell)
             states.append(seg.states[:-1])
             nexts.append(seg.states[1:])
             energies.append(seg.energy)
@@ -138,6 +192,8 @@ class Trainer:
             self.world_model.update_normalizers(s, s2, e)
             self.controller.state_norm.update(sf.state_features(s, self.layout))
             self.controller.goal_norm.update(sf.goal_features(s, g, self.layout))
+            if self.value is not None:
+                self.value.observe(s)
         self.env_steps += res.n_transitions
         return {f"collect/{k}": v for k, v in res.stats.items()}
 
@@ -190,7 +246,7 @@ class Trainer:
         B = start.shape[0]
         rng = self.rng
         yaw = sf.heading(sf.split(start, self.layout)[1][:, 0]).cpu().numpy().astype(np.float64)
-        speed = rng.uniform(*self.speed_range, B)
+        speed = rng.uniform(*self._speed_range_now(), B)
         speed[rng.random(B) < float(g["p_stand"])] = 0.0
         direction = yaw + rng.uniform(-float(g["direction_range"]), float(g["direction_range"]), B)
         facing = np.where(rng.random(B) < float(g["p_independent_facing"]), yaw + rng.uniform(-np.pi, np.pi, B), direction)
@@ -217,21 +273,43 @@ class Trainer:
             kls.append(kl)
         return Trajectory(torch.stack(states), torch.stack(energies), torch.stack(actions)), torch.stack(kls)
 
+    def sample_start_states(self, batch: int) -> np.ndarray:
+        """Policy start states: ``reset_share`` of fresh reset states, the rest from the buffer at
+        least ``min_steps_to_terminal`` (default: the horizon) steps before their segment's end."""
+        c = self.config["policy"]
+        ss = c["start_states"]
+        n_reset = int(round(float(ss["reset_share"]) * batch))
+        min_steps = int(ss["min_steps_to_terminal"] or c["horizon"])
+        try:
+            from_buffer = self.buffer.sample_states(batch - n_reset, self.rng, min_steps=min_steps)
+        except ValueError:  # no state that far from a fall yet: reset states only
+            n_reset, from_buffer = batch, self.buffer.sim_state[:0]
+        resets = self.reset_states[self.rng.integers(0, len(self.reset_states), n_reset)]
+        return np.concatenate([from_buffer, resets.astype(from_buffer.dtype)])
+
     def train_policy(self) -> dict[str, float]:
         c = self.config["policy"]
         B, n = int(c["batch"]), int(c["minibatches"])
         klw = kl_weight(self.iteration, float(c["kl"]["start"]), float(c["kl"]["end"]), int(c["kl"]["ramp_iterations"]))
+        weights = dict(self.weights)
+        weights["energy"] = weights.get("energy", 0.0) * self.curriculum["energy_factor"]
         sums: dict[str, float] = {}
         self.world_model.requires_grad_(False)
+        if self.value is not None:
+            self.value.value.requires_grad_(False)
         try:
             for _ in range(n):
-                start = torch.from_numpy(self.buffer.sample_states(B, self.rng)).to(self.device, torch.float32)
+                start = torch.from_numpy(self.sample_start_states(B)).to(self.device, torch.float32)
                 start = sf.recenter(start, self.layout)
                 goal = self.sample_goals(start)
                 traj, kl = self.policy_rollout(start, goal, bool(c["sample_latent"]))
-                obj, terms = locomotion_objective(traj, goal, self.weights, self.forms, float(c["gamma"]),
+                obj, terms = locomotion_objective(traj, goal, weights, self.forms, float(c["gamma"]),
                                                   layout=self.layout, target_height=self.target_height)
                 loss = obj + klw * kl.mean()
+                if self.value is not None:
+                    risk, step_risk, end_risk = self.value.penalty(traj.sim_state)
+                    loss = loss + risk
+                    terms["risk_step"], terms["risk_end"] = step_risk, end_risk
                 gn = self._guarded_step(loss, self.opt_policy, self.controller.parameters(), float(c["grad_clip"]), "policy")
                 if gn is None:
                     continue
@@ -242,6 +320,8 @@ class Trainer:
                     sums[key] = sums.get(key, 0.0) + v / n
         finally:
             self.world_model.requires_grad_(True)
+            if self.value is not None:
+                self.value.value.requires_grad_(True)
         sums["kl_weight"] = klw
         return {f"policy/{k}": v for k, v in sums.items()}
 
@@ -253,7 +333,10 @@ class Trainer:
                                           "episode_length", "speed_error", "energy", "unstable")]
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm")]
-        keys += [f"policy/term_{t}" for t in (*TERMS, "action")]
+        keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end")]
+        keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]
+        keys += ["curriculum/speed_max", "curriculum/energy_factor", "curriculum/falls_ema", "skipped/value"]
+        keys += probe_keys(int(self.config["policy"]["horizon"])) + ["time/probe"]
         return keys
 
     def train_iteration(self) -> dict[str, float]:
@@ -267,6 +350,9 @@ class Trainer:
         metrics: dict[str, float] = dict(self.collect(n))
         t1 = time.perf_counter()
         metrics.update(self.train_world_model())
+        if self.value is not None:
+            metrics.update(self.value.update(self.buffer, self.rng, self._guarded_step))
+        metrics.update(self.update_curriculum(metrics.get("collect/falls_per_1k_steps", math.nan)))
         t2 = time.perf_counter()
         if self.iteration >= int(self.config["policy"]["start_iteration"]):
             metrics.update(self.train_policy())
@@ -275,9 +361,24 @@ class Trainer:
         self.elapsed_s += t3 - t0
         metrics.update({"iteration": self.iteration, "env_steps": self.env_steps, "buffer": len(self.buffer),
                         "skipped/world_model": self.skipped["world_model"], "skipped/policy": self.skipped["policy"],
+                        "skipped/value": self.skipped["value"],
                         "time/collect": t1 - t0, "time/world_model": t2 - t1, "time/policy": t3 - t2,
                         "time/total": t3 - t0})
         return {k: float(metrics.get(k, math.nan)) for k in self.metric_keys()}
+
+    # ------------------------------------------------------------------ judged in MuJoCo
+    def probe(self) -> dict[str, float]:
+        """Stand/walk episodes from reset in MuJoCo and the world model's on-policy error
+        (:func:`latent_controller.probe.run_probe`); ``probe.*`` in the config sizes it."""
+        c = self.config["probe"]
+        t0 = time.perf_counter()
+        if self._probe_env is None:
+            kwargs = {**self.config["env"]["kwargs"], "random_initial_heading": False}
+            self._probe_env = gym.make(self.config["env"]["id"], **kwargs)
+        m = run_probe(self._probe_env, self.controller, self.world_model, int(self.config["policy"]["horizon"]),
+                      episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]))
+        m["time/probe"] = time.perf_counter() - t0
+        return m
 
     # ------------------------------------------------------------------ checkpoints
     def rng_state(self) -> dict[str, Any]:
@@ -296,11 +397,16 @@ class Trainer:
             "env_steps": self.env_steps,
             "elapsed_s": self.elapsed_s,
             "skipped": dict(self.skipped),
+            "curriculum": dict(self.curriculum),
+            "best_probe_score": self.best_probe_score,
+            "value": None if self.value is None else self.value.state_dict(),
             "world_model": {k: v.detach().cpu().clone() for k, v in self.world_model.state_dict().items()},
             "opt_world_model": self.opt_wm.state_dict(),
             "opt_policy": self.opt_policy.state_dict(),
             "rng": self.rng_state(),
-            "buffer": ({k: torch.from_numpy(v) if isinstance(v, np.ndarray) else v for k, v in self.buffer.state_dict().items()}
+            "buffer": ({k: torch.from_numpy(v) if isinstance(v, np.ndarray) else v
+                        for k, v in self.buffer.state_dict(np.float16 if self.config["logging"]["save_buffer"] == "float16"
+                                                           else None).items()}
                        if self.config["logging"]["save_buffer"] else None),
         }
 
@@ -332,7 +438,16 @@ class Trainer:
             for group in opt.param_groups:  # the config's learning rates win (change them on resume)
                 group["lr"] = float(lr)
         self.iteration, self.env_steps, self.elapsed_s = int(tr["iteration"]), int(tr["env_steps"]), float(tr["elapsed_s"])
-        self.skipped = {k: int(v) for k, v in tr.get("skipped", self.skipped).items()}
+        self.skipped.update({k: int(v) for k, v in tr.get("skipped", {}).items()})
+        if tr.get("curriculum") is not None and self.config["curriculum"]["enabled"]:
+            self.curriculum.update(tr["curriculum"])
+            self._apply_curriculum()
+        self.best_probe_score = float(tr.get("best_probe_score", -math.inf))
+        if self.value is not None:
+            if tr.get("value") is None:
+                raise ValueError(f"cannot resume from {path} with value.enabled: the checkpoint has no fall-risk value "
+                                 f"(a value relearned from a refilled buffer threw earlier runs back; set value.enabled=false)")
+            self.value.load_state_dict(tr["value"])
         rng = tr["rng"]
         self.rng.bit_generator.state = rng["numpy"]
         self.collector.rng.bit_generator.state = rng["collector"]
@@ -346,3 +461,5 @@ class Trainer:
 
     def close(self) -> None:
         self.collector.close()
+        if self._probe_env is not None:
+            self._probe_env.close()

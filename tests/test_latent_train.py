@@ -23,7 +23,8 @@ TINY = [
     "networks.hidden=16", "networks.latent_dim=8", "networks.gate_hidden=8", "world_model.hidden=16",
     "world_model.batch=16", "world_model.minibatches=2", "world_model.rollout=4", "policy.batch=8",
     "policy.horizon=4", "policy.minibatches=2", "policy.start_iteration=0", "collection.steps_per_iteration=48",
-    "collection.warmup_steps=48", "collection.num_envs=2", "buffer.capacity=2000",
+    "collection.warmup_steps=48", "collection.num_envs=2", "buffer.capacity=2000", "probe.episodes=1",
+    "probe.seconds=1", "value.hidden=16", "value.minibatches=1", "policy.start_states.reset_pool=8",
 ]
 
 

@@ -25,7 +25,8 @@ networks:                    # prior, posterior, decoder
   min_std: 0.01              # floor of the running std used to normalise state features
   goal_min_std: 0.1          # same for goal features (recorded goal postures barely vary)
   latent_eps: !!float 1e-6   # norm clamp before projecting z onto the unit sphere
-  initial_excitation: null   # null: sigmoid(0) = 0.5 at init; a number sets the output bias
+  initial_excitation: 0.05   # output bias at init (null: sigmoid(0) = 0.5). 0.5 everywhere co-contracts,
+                             # and the stronger extensors tip the untrained body backward in 0.2 s
 
 world_model:
   hidden: 256
@@ -42,7 +43,13 @@ world_model:
 policy:
   lr: !!float 1e-3           # published: 1e-5 with 8 x 512 rollouts/iteration for 20k iterations; at
                              # this size 1e-4 left the policy unchanged for 70 iterations, 1e-3 did not
-  horizon: 32                # rollout through the world model (T)
+  horizon: 12                # rollout through the world model (T). The model stays honest over 12 steps
+                             # trained on 8-step windows; at 24 the policy exploits its error (training log)
+  start_states:
+    min_steps_to_terminal: null  # buffer start states need this many recorded steps before their
+                                 # segment ends (ControlVAE's feasible index); null = the horizon
+    reset_share: 0.25        # share of each batch drawn from fresh reset states (rest pose + noise)
+    reset_pool: 256          # reset states generated once per run
   batch: 64
   minibatches: 2
   gamma: 0.95
@@ -56,14 +63,43 @@ policy:
 
 objective:
   terms:                     # weight and form (averaged | step) of each locomotion term
-    vel: {weight: 1.0, form: averaged}
-    dir: {weight: 0.5, form: step}
+    vel: {weight: 0.5, form: averaged}   # ControlVAE's balance: velocity 0.5 vs up 3; with vel 1 and
+    dir: {weight: 0.5, form: step}       # up 0.5, leaning into a fall toward the goal paid off
     height: {weight: 2.0, form: step}
-    up: {weight: 0.5, form: averaged}
+    up: {weight: 2.0, form: averaged}
     pose: {weight: 0.05, form: averaged}
-    energy: {weight: 0.1, form: step}
+    energy: {weight: 0.1, form: step}    # scaled by curriculum.energy_factor (0 until it stays up)
+  height_target_fraction: 0.95  # one-sided height target = fraction * nominal root height, so a
+                             # drop counts from the first centimetres (null: the env's 0.85)
   action_l2: 0.001           # ControlVAE excitation cost: l2 * sum a^2 + l1 * sum |a|
   action_l1: 0.01
+
+value:                       # fall-risk value V(s) ~ gamma^(steps to a fall), fitted on real segments
+  enabled: true
+  hidden: 256
+  layers: 3
+  lr: !!float 1e-3
+  gamma: 0.97
+  batch: 256
+  minibatches: 4
+  tau: 0.01                  # Polyak rate of the bootstrap target copy
+  grad_clip: 1.0
+  weight_step: 2.0           # weight of the mean risk over the policy rollout ...
+  weight_end: 2.0            # ... and of the risk at its last state
+
+curriculum:                  # balance first: speed goals widen, energy weight ramps in, while it stays up
+  enabled: true
+  speed_start: 0.5           # max speed goal (m/s) at the start (collection and policy rollouts)
+  speed_step: 0.02           # widened by this per iteration while falls_ema <= fall_threshold
+  energy_step: 0.01          # energy weight factor ramp per such iteration (0 -> 1)
+  fall_threshold: 3.0        # falls per 1000 collected steps (3 = one fall per 10 s on average)
+  ema: 0.05                  # smoothing of the collected falls per 1000 steps
+
+probe:                       # in-MuJoCo episodes from reset during training (probe/*, best.pt)
+  every_minutes: 5.0
+  episodes: 4                # per task (stand at 0 m/s, walk at walk_speed)
+  seconds: 10.0
+  walk_speed: 1.0
 
 goals:                       # goals of the policy rollouts (relative to each start state)
   speed: null                # [lo, hi] m/s; null = the env's goal_ranges.speed
@@ -88,4 +124,5 @@ logging:
   save_every_minutes: 5.0
   print_every: 10            # iterations between printed summaries (tqdm shows each)
   tensorboard: true
-  save_buffer: false         # include the replay buffer in latest.pt (capacity x state size x 4 bytes)
+  save_buffer: float16       # replay buffer in latest.pt: false | true (float32) | float16 (half the size);
+                             # a resume that refills the buffer by warm-up loses what the run learned

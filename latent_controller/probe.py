@@ -1,0 +1,133 @@
+"""In-simulator probes of a controller during training, and the world model's on-policy error.
+
+A run is judged by what the character does in MuJoCo, not by the world model's objective:
+:func:`run_probe` plays a few episodes from reset (standing at 0 m/s, walking at ``walk_speed``)
+with the deterministic controller and reports how long the character stays up and how well it
+tracks the speed (``probe/*``). The same episodes' first steps, rolled out closed-loop through the
+world model from the same start states and goals, give the model's *on-policy* divergence in root
+height, up axis and speed at steps 8, 16 and the policy horizon (``wm/onpolicy_*``): the number
+that says whether the policy horizon is one the model can be trusted over.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from latent_controller import state_features as sf
+from latent_controller.controller import LatentController
+from latent_controller.world_model import WorldModel
+
+SETTLE_S = 2.0  # speed error is measured after this much time
+
+
+def probe_steps(horizon: int) -> list[int]:
+    """The rollout steps at which the on-policy divergence is reported."""
+    return sorted({8, 16, int(horizon)})
+
+
+def probe_keys(horizon: int) -> list[str]:
+    """Every metric :func:`run_probe` returns, in a fixed order."""
+    keys = [f"probe/{t}_{m}" for t in ("stand", "walk") for m in ("time_up", "full_share", "speed_error")]
+    keys += ["probe/score"]
+    keys += [f"wm/onpolicy_{q}_{k}" for k in probe_steps(horizon) for q in ("height", "up", "speed")]
+    return keys
+
+
+def _episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], seed: int, steps: int,
+             record: int) -> tuple[float, float, list[np.ndarray], np.ndarray]:
+    """One episode from reset: (time up in s, speed error after the settle, the first ``record``+1
+    sim states, the goal vector)."""
+    obs, info = env.reset(seed=seed, options={"goal": goal})
+    goal_vec = np.array(info["goal_vector"], dtype=np.float64)
+    states = [np.array(info["sim_state"], dtype=np.float64)]
+    dt = env.unwrapped.dt
+    settle = int(round(SETTLE_S / dt))
+    speeds: list[float] = []
+    t = 0
+    for t in range(1, steps + 1):
+        obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
+        if t <= record:
+            states.append(np.array(info["sim_state"], dtype=np.float64))
+        if t > settle:
+            speeds.append(float(info["root_speed"]))
+        if terminated or truncated:
+            if terminated:
+                t -= 1  # the fall step does not count as time up
+            break
+    err = abs(float(np.mean(speeds)) - float(goal["speed"])) if speeds else math.nan
+    return t * dt, err, states, goal_vec
+
+
+@torch.no_grad()
+def _model_rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torch.Tensor, T: int) -> torch.Tensor:
+    """Closed-loop world-model rollout with the deterministic controller: (T + 1, B, S)."""
+    lay = wm.layout
+    s = s0
+    out = [s]
+    for _ in range(T):
+        a, _ = ctrl.policy_step(sf.state_features(s, lay), sf.goal_features(s, goal, lay), sample=False)
+        s, _ = wm(s, a)
+        out.append(s)
+    return torch.stack(out)
+
+
+def _root_quantities(states: torch.Tensor, lay) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    pos, rot, lin, _, _ = sf.split(states, lay)
+    return pos[..., 0, 2], rot[..., 0, 2, 2], lin[..., 0, :2].norm(dim=-1)
+
+
+def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int, episodes: int = 4,
+              seconds: float = 10.0, walk_speed: float = 1.0, seed: int = 10_000) -> dict[str, float]:
+    """Stand and walk probes from reset plus the world model's on-policy divergence (see the
+    module docstring). ``env`` is a locomotion env; episodes use seeds ``seed + i``."""
+    was_training = ctrl.training
+    ctrl.eval()
+    wm.eval()
+    lay = wm.layout
+    steps = int(round(seconds / env.unwrapped.dt))
+    T = max(probe_steps(horizon))
+    out: dict[str, float] = {}
+    starts, goals, real = [], [], []
+    try:
+        for task, speed in (("stand", 0.0), ("walk", float(walk_speed))):
+            ups, errs = [], []
+            for i in range(episodes):
+                goal = {"speed": speed, "direction": 0.0, "facing": 0.0}
+                up, err, states, gvec = _episode(env, ctrl, goal, seed + i, steps, T)
+                ups.append(up)
+                errs.append(err)
+                starts.append(states[0])
+                goals.append(gvec)
+                padded = np.full((T + 1, states[0].size), np.nan)
+                padded[: len(states)] = np.stack(states)
+                real.append(padded)
+            out[f"probe/{task}_time_up"] = float(np.mean(ups))
+            out[f"probe/{task}_full_share"] = float(np.mean([u >= seconds - 1e-6 for u in ups]))
+            finite = [e for e in errs if not math.isnan(e)]
+            out[f"probe/{task}_speed_error"] = float(np.mean(finite)) if finite else math.nan
+        walk_err = out["probe/walk_speed_error"]
+        out["probe/score"] = (out["probe/stand_time_up"] + out["probe/walk_time_up"]) / seconds - 0.5 * (
+            1.0 if math.isnan(walk_err) else min(1.0, walk_err))
+
+        device = next(wm.parameters()).device
+        s0 = torch.tensor(np.stack(starts), dtype=torch.float32, device=device)
+        origin = sf.split(s0, lay)[0][:, 0, :2]
+        s0 = sf.recenter(s0, lay, origin)
+        g = torch.tensor(np.stack(goals), dtype=torch.float32, device=device)
+        model = _root_quantities(_model_rollout(wm, ctrl, s0, g, T), lay)
+        mj = torch.tensor(np.stack(real, 1), dtype=torch.float32, device=device)  # (T+1, B, S), NaN after a fall
+        sim = _root_quantities(mj, lay)
+        for k in probe_steps(horizon):
+            for name, a, b in zip(("height", "up", "speed"), model, sim):
+                d = (a[k] - b[k]).abs()
+                d = d[torch.isfinite(d)]
+                out[f"wm/onpolicy_{name}_{k}"] = float(d.mean()) if d.numel() else math.nan
+    finally:
+        ctrl.train(was_training)
+        wm.train()
+    return out

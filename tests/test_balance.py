@@ -1,0 +1,189 @@
+"""The pieces that make balance learnable: start states never near a fall, segment fall flags,
+the fall-risk value learned from real segments, the speed curriculum, and the in-MuJoCo probe."""
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+import freemusco_envs  # noqa: F401
+from latent_controller.buffer import ReplayBuffer
+from latent_controller.collector import VectorEnvCollector
+from latent_controller.config import load_config
+from latent_controller.probe import probe_keys, run_probe
+from latent_controller.trainer import Trainer
+from latent_controller.value import FallRiskLearner
+
+TINY = {
+    "probe.episodes": 1, "probe.seconds": 1.0,
+    "networks.hidden": 16, "networks.latent_dim": 8, "networks.gate_hidden": 8, "world_model.hidden": 16,
+    "world_model.batch": 16, "world_model.minibatches": 1, "world_model.rollout": 4, "policy.batch": 8,
+    "policy.horizon": 4, "policy.minibatches": 1, "policy.start_iteration": 0, "collection.steps_per_iteration": 48,
+    "collection.warmup_steps": 48, "collection.num_envs": 2, "buffer.capacity": 2000, "value.hidden": 16,
+    "value.batch": 32, "value.minibatches": 1, "policy.start_states.reset_pool": 8,
+}
+
+
+def _fill(buf: ReplayBuffer, rng: np.random.Generator, n_segments: int) -> list[tuple[int, bool]]:
+    """Random segments whose states encode (segment id, t, length, fell)."""
+    made = []
+    for sid in range(n_segments):
+        L = int(rng.integers(1, 40))
+        fell = bool(rng.random() < 0.6)
+        t = np.arange(L + 1)
+        states = np.stack([np.full(L + 1, sid), t, np.full(L + 1, L), np.full(L + 1, fell)], 1).astype(np.float32)
+        buf.add_segment(states, np.zeros((L, 1)), np.zeros(L), np.zeros((L, 1)), fell=fell)
+        made.append((L, fell))
+    return made
+
+
+@pytest.mark.parametrize("capacity", [5000, 300])  # 300: the ring wraps and overwrites segments
+def test_start_states_never_closer_to_a_terminal_than_asked(capacity):
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(capacity, 4, 1, 1)
+    _fill(buf, rng, 200)
+    for min_steps in (1, 5, 12, 24):
+        s = buf.sample_states(2000, rng, min_steps=min_steps)
+        remaining = s[:, 2] - s[:, 1]  # transitions recorded after the sampled state in its segment
+        assert (remaining >= min_steps).all()
+    with pytest.raises(ValueError, match="40 transitions"):
+        buf.sample_states(4, rng, min_steps=40)  # no segment is that long
+    with pytest.raises(ValueError, match="min_steps"):
+        buf.sample_states(4, rng, min_steps=0)
+
+
+@pytest.mark.parametrize("capacity", [5000, 300])
+def test_value_batch_knows_steps_to_the_end_and_the_fall(capacity):
+    rng = np.random.default_rng(1)
+    buf = ReplayBuffer(capacity, 4, 1, 1)
+    _fill(buf, rng, 200)
+    b = buf.sample_value_batch(3000, rng)
+    s, e = b["sim_state"], b["end_state"]
+    assert (e[:, 0] == s[:, 0]).all(), "end state from another segment"
+    assert (e[:, 1] == e[:, 2]).all(), "end state is not the segment's last state"
+    np.testing.assert_array_equal(b["k"], s[:, 2] - s[:, 1])
+    np.testing.assert_array_equal(b["fell"], s[:, 3].astype(bool))
+    assert b["fell"].any() and not b["fell"].all()
+    # the flags survive a (float16) checkpoint round trip
+    other = ReplayBuffer(capacity, 4, 1, 1)
+    other.load_state_dict(buf.state_dict(np.float16))
+    np.testing.assert_array_equal(other.fell, buf.fell)
+    np.testing.assert_array_equal(other.segment_ends(), buf.segment_ends())
+
+
+def test_collector_marks_segments_that_end_in_a_fall():
+    col = VectorEnvCollector.from_id("FreeMusco/Humanoid-v0", num_envs=2, seed=0, action_noise=0.0)
+    res = col.collect(lambda obs, prior: np.zeros((len(obs), 72), np.float32), 200)  # limp: it falls
+    col.close()
+    ended = [s for s in res.segments[:-2]]  # the last two are handed-over unfinished segments
+    assert any(s.fell for s in ended)
+    assert not any(s.fell for s in res.segments[-2:])
+
+
+def test_fall_risk_value_learns_from_real_falls():
+    col = VectorEnvCollector.from_id("FreeMusco/Humanoid-v0", num_envs=4, seed=0, action_noise=0.0)
+    layout = col.get_attr("layout")
+    rng = np.random.default_rng(0)
+    res = col.collect(lambda obs, prior: rng.uniform(0.0, 0.3, (len(obs), 72)).astype(np.float32), 1200)
+    col.close()
+    buf = ReplayBuffer(5000, layout.sim_state_dim, 72, layout.goal_dim)
+    for seg in res.segments:
+        buf.add_segment(seg.states, seg.actions, seg.energy, seg.goals, fell=seg.fell)
+    cfg = load_config(None)["value"] | {"hidden": 64, "layers": 2, "batch": 128, "minibatches": 1}
+    learner = FallRiskLearner(layout, cfg, torch.device("cpu"))
+    learner.observe(torch.from_numpy(buf.sim_state[buf.window_starts(1)]))
+
+    def step(loss, opt, params, clip, stage):
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        return 0.0
+
+    torch.manual_seed(0)
+    for _ in range(300):
+        m = learner.update(buf, rng, step)
+    assert math.isfinite(m["value/loss"])
+    k = buf.steps_to_end()
+    fell_seg = buf.fell[buf.segment_ends()]
+    near = np.flatnonzero(buf.linked & fell_seg & (k <= 3))
+    far = np.flatnonzero(buf.linked & fell_seg & (k >= 25))
+    assert len(near) > 20 and len(far) > 20
+    with torch.no_grad():
+        v_near = learner.value(learner.features(buf.sim_state[near])).mean().item()
+        v_far = learner.value(learner.features(buf.sim_state[far])).mean().item()
+    assert v_near > 0.6 and v_far < 0.55 and v_near - v_far > 0.25, (v_near, v_far)
+    # the penalty is differentiable in the states
+    s = torch.from_numpy(buf.sim_state[near[:8]]).unsqueeze(0).repeat(3, 1, 1).requires_grad_(True)
+    loss, step_risk, end_risk = learner.penalty(s)
+    loss.backward()
+    assert s.grad is not None and s.grad.abs().sum() > 0
+
+
+@pytest.fixture(scope="module")
+def trainer():
+    t = Trainer(load_config("configs/latent/humanoid.yaml", TINY))
+    yield t
+    t.close()
+
+
+def test_policy_batches_mix_reset_states_and_feasible_buffer_states(trainer):
+    trainer.train_iteration()
+    B = 40
+    starts = trainer.sample_start_states(B)
+    assert starts.shape == (B, trainer.layout.sim_state_dim)
+    n_reset = round(0.25 * B)
+    resets = {r.tobytes() for r in trainer.reset_states.astype(starts.dtype)}
+    assert sum(s.tobytes() in resets for s in starts) >= n_reset
+
+
+def test_curriculum_widens_speed_only_while_it_stays_up(trainer):
+    cur = trainer.curriculum
+    cur.update(speed_max=0.5, energy_factor=0.0, falls_ema=math.nan)
+    trainer.update_curriculum(30.0)  # falling every ~1 s: nothing widens
+    assert cur["speed_max"] == 0.5 and cur["energy_factor"] == 0.0
+    cur["falls_ema"] = 0.0
+    m = trainer.update_curriculum(0.0)
+    assert cur["speed_max"] == pytest.approx(0.52) and cur["energy_factor"] > 0
+    assert m["curriculum/speed_max"] == pytest.approx(0.52)
+    # the collection envs sample within the widened range
+    sampler = trainer.collector.get_attr("goal_sampler")
+    assert sampler.ranges.speed[1] == pytest.approx(0.52)
+    goals = trainer.sample_goals(torch.from_numpy(trainer.reset_states[:8]).float().repeat(50, 1))
+    assert goals[:, :2].norm(dim=-1).max() <= 0.52 + 1e-5
+
+
+def test_probe_runs_in_mujoco_and_compares_the_world_model(trainer):
+    env = gym.make("FreeMusco/Humanoid-v0", random_initial_heading=False)
+    m = run_probe(env, trainer.controller, trainer.world_model, horizon=4, episodes=2, seconds=1.0)
+    env.close()
+    assert set(m) == set(probe_keys(4))
+    for task in ("stand", "walk"):
+        assert 0.0 < m[f"probe/{task}_time_up"] <= 1.0
+    assert all(math.isfinite(m[f"wm/onpolicy_up_{k}"]) and m[f"wm/onpolicy_up_{k}"] >= 0 for k in (4, 8, 16)
+               if not math.isnan(m[f"wm/onpolicy_up_{k}"]))
+    assert math.isfinite(m["wm/onpolicy_height_4"])
+
+
+@pytest.mark.parametrize("name", ["humanoid", "chimanoid", "ostrich"])
+def test_rest_pose_centre_of_mass_over_the_middle_of_the_feet(name):
+    env = gym.make(f"FreeMusco/{name.capitalize()}-v0", reset_noise_scale=0.0, random_initial_heading=False)
+    env.reset(seed=0)
+    u = env.unwrapped
+    m, d = u.model, u.data
+    mujoco.mj_forward(m, d)
+    corners = []
+    for ee in u.spec_character.end_effectors:
+        if ee.kind != "foot":
+            continue
+        g = m.geom(ee.name).id
+        R, c, size = d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], m.geom_size[g]
+        corners += [c + R @ (np.array([sx, sy, sz]) * size) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    corners = np.array(corners)
+    com = d.subtree_com[1, :2]
+    lo, hi = corners[:, :2].min(0), corners[:, :2].max(0)
+    frac = (com - lo) / (hi - lo)
+    env.close()
+    assert ((frac >= 0.25) & (frac <= 0.75)).all(), f"{name}: COM at {frac} of the support (x, y)"
