@@ -162,9 +162,16 @@ class ReplayBuffer:
         return out | {"ptr": self.ptr, "size": self.size, "total_transitions": self.total_transitions}
 
     def load_state_dict(self, d: dict[str, object]) -> None:
+        """Restore :meth:`state_dict` contents; arrays may hold fewer rows than the capacity (a
+        trimmed copy: those fill the first slots, the rest are emptied)."""
+        n = len(d["linked"])
+        if n > self.capacity:
+            raise ValueError(f"buffer state has {n} slots, capacity is {self.capacity}")
         for k in self._ARRAYS:
+            arr = getattr(self, k)
+            arr[n:] = 0
             if k in d:  # "fell" is absent from checkpoints of format 1
-                getattr(self, k)[...] = d[k]
+                arr[:n] = d[k]
         self.ptr, self.size, self.total_transitions = int(d["ptr"]), int(d["size"]), int(d["total_transitions"])
         self._starts_cache.clear()
         self._ends = None

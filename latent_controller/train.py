@@ -35,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iterations", type=int, default=None, help="stop after this many iterations in total")
     p.add_argument("--hours", type=float, default=None, help="stop cleanly before this wall-clock budget")
     p.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
+    p.add_argument("--resume-from", default=None, metavar="CKPT",
+                   help="continue the run saved in CKPT (e.g. a committed compact copy from "
+                        "latent_controller.resumable) into OUT; its own config unless --config is given")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--device", default=None, help="cpu | cuda")
     p.add_argument("--num-workers", type=int, default=None, help="env worker processes (1 = in-process)")
@@ -94,6 +97,19 @@ class _MetricsLog:
             self.tb.close()
 
 
+def _config_of(checkpoint: Path, out: Path) -> Path:
+    """Write the training config stored in ``checkpoint`` to ``out/config.yaml``; return its path."""
+    import torch
+
+    cfg = torch.load(checkpoint, map_location="cpu", weights_only=True).get("config")
+    if not cfg:
+        raise SystemExit(f"--resume-from: {checkpoint} stores no config; pass --config")
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "config.yaml", "w") as f:
+        yaml.safe_dump(cfg, f, sort_keys=False)
+    return out / "config.yaml"
+
+
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Run training; returns a summary (iterations, mean stage times, last metrics, checkpoint)."""
     args = build_parser().parse_args(argv)
@@ -108,8 +124,17 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         overrides["collection.num_workers"] = args.num_workers
     if args.save_every_minutes is not None:
         overrides["logging.save_every_minutes"] = args.save_every_minutes
+    if args.resume and args.resume_from:
+        raise SystemExit("give either --resume (OUT/latest.pt) or --resume-from CKPT, not both")
+    if args.resume_from is not None:
+        if not Path(args.resume_from).is_file():
+            raise SystemExit(f"--resume-from: no checkpoint at {args.resume_from}")
+        if ckpt.exists():
+            raise SystemExit(f"{ckpt} exists: continue it with --resume, or choose another --out")
     if args.resume and args.config is None and (out / "config.yaml").exists():
         config_path: Path | None = out / "config.yaml"  # resume with the run's own config
+    elif args.resume_from is not None and args.config is None:
+        config_path = _config_of(Path(args.resume_from), out)
     else:
         config_path = Path(args.config) if args.config else None
     cfg = load_config(config_path, overrides)
@@ -122,8 +147,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
 
     out.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg)
-    if args.resume:
-        trainer.load(str(ckpt))
+    if args.resume or args.resume_from:
+        trainer.load(str(args.resume_from or ckpt))
     with open(out / "config.yaml", "w") as f:
         yaml.safe_dump(cfg, f, sort_keys=False)
 

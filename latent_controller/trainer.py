@@ -455,7 +455,9 @@ class Trainer:
         random.setstate(rng["python"])
         if self.device.type == "cuda" and rng.get("cuda"):
             torch.cuda.set_rng_state_all(rng["cuda"])
-        if tr.get("buffer") is not None and tr["buffer"]["sim_state"].shape == self.buffer.sim_state.shape:
+        buf = tr.get("buffer")
+        if buf is not None and buf["sim_state"].shape[1:] == self.buffer.sim_state.shape[1:] \
+                and buf["sim_state"].shape[0] <= self.buffer.capacity:
             self.buffer.load_state_dict({k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in tr["buffer"].items()})
         self.controller.train()
 

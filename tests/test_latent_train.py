@@ -135,3 +135,27 @@ def test_sigterm_saves_and_exits(tmp_path):
     assert proc.returncode == 0, text
     assert "stopped (SIGTERM)" in text
     assert torch.load(out / "latest.pt", weights_only=True)["training"]["iteration"] >= 1
+
+
+def test_compact_resumable_copy_continues_the_run(tmp_path):
+    from latent_controller.resumable import compact
+
+    out = tmp_path / "run"
+    run(out, "--iterations", "2")
+    full = torch.load(out / "latest.pt", weights_only=True)["training"]
+    small = tmp_path / "committed.pt"
+    r = compact(out / "latest.pt", small, max_mb=2.0)  # tiny networks: the buffer is what gets cut
+    assert r["mb"] <= 2.0 and 0 < r["buffer_slots"] <= full["buffer"]["size"]
+    tr = torch.load(small, weights_only=True)["training"]
+    assert tr["buffer"]["sim_state"].dtype == torch.float16
+    assert next(iter(tr["opt_policy"]["state"].values()))["exp_avg_sq"].dtype == torch.bfloat16
+    assert tr["curriculum"] == full["curriculum"] and tr["value"] is not None
+
+    with pytest.raises(SystemExit, match="not both"):
+        main(["--out", str(out), "--resume", "--resume-from", str(small), "--no-progress"])
+    summary = main(["--out", str(tmp_path / "cont"), "--resume-from", str(small), "--iterations", "3", "--no-progress"])
+    assert summary["iteration"] == 3 and summary["iterations"] == 1
+    cont = torch.load(tmp_path / "cont" / "latest.pt", weights_only=True)["training"]
+    assert cont["env_steps"] > full["env_steps"] and cont["value"] is not None
+    # the run went on with its own (tiny) config, read from the checkpoint
+    assert (tmp_path / "cont" / "config.yaml").read_text().count("hidden: 16") >= 2

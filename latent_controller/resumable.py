@@ -1,0 +1,91 @@
+"""A small copy of a run's training checkpoint, to commit so that a run survives the machine.
+
+    python -m latent_controller.resumable runs/humanoid/latest.pt checkpoints/in_progress/humanoid.pt
+    python -m latent_controller.train --out runs/humanoid --resume-from checkpoints/in_progress/humanoid.pt
+
+Everything a run learns from is kept: networks, world model, fall-risk value, optimiser moments,
+normalisers, curriculum, RNG states and the newest part of the replay buffer. Weight matrices and
+buffer arrays are stored in float16, optimiser moments in bfloat16; normaliser statistics and
+scalars (optimiser step counts) keep their precision. The buffer is cut to its newest slots until the file fits ``--max-mb``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from latent_controller.controller import atomic_save
+
+_KEEP_PRECISION = ("mean", "var", "count", "std")
+
+
+def _half(obj: Any, key: str = "", optimiser: bool = False) -> Any:
+    """float32 arrays -> float16, optimiser moments -> bfloat16 (float16 would flush Adam's tiny
+    second moments to zero, and a zero there turns the next step into a huge one)."""
+    if isinstance(obj, torch.Tensor):
+        if obj.dtype == torch.float32 and obj.dim() > 0 and not key.endswith(_KEEP_PRECISION):
+            return obj.bfloat16() if optimiser else obj.half()
+        return obj
+    if isinstance(obj, dict):
+        return {k: _half(v, str(k), optimiser or str(k).startswith("opt")) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_half(v, key, optimiser) for v in obj]
+    return obj
+
+
+def trim_buffer(buf: dict[str, Any], slots: int) -> dict[str, Any]:
+    """The newest ``slots`` slots of a buffer state dict, oldest first (slot 0 on)."""
+    cap = int(buf["linked"].shape[0])
+    size, ptr = int(buf["size"]), int(buf["ptr"])
+    n = min(slots, size)
+    idx = (ptr - n + torch.arange(n)) % cap
+    out = {k: v[idx] for k, v in buf.items() if isinstance(v, torch.Tensor)}
+    out.update(ptr=n % cap, size=n, total_transitions=int(buf["total_transitions"]))
+    return out
+
+
+def _nbytes(obj: Any) -> int:
+    f = io.BytesIO()
+    torch.save(obj, f)
+    return f.tell()
+
+
+def compact(src: str | Path, dst: str | Path, max_mb: float = 20.0) -> dict[str, float]:
+    """Write the compact copy of ``src`` to ``dst``; returns its size and the buffer slots kept."""
+    data = torch.load(src, map_location="cpu", weights_only=True)
+    tr = data.get("training")
+    if tr is None:
+        raise ValueError(f"{src} has no training state (is it a shipped controller?)")
+    data = _half(data)
+    buf = data["training"].get("buffer")
+    slots = 0
+    if buf is not None:
+        data["training"]["buffer"] = None
+        room = max_mb * 1e6 - _nbytes(data)
+        per_slot = sum(v[0].numel() * v.element_size() for v in buf.values() if isinstance(v, torch.Tensor))
+        slots = max(0, int(room * 0.98 / per_slot))
+        data["training"]["buffer"] = trim_buffer(buf, slots) if slots > 0 else None
+    atomic_save(data, dst)
+    size = Path(dst).stat().st_size / 1e6
+    if size > max_mb:
+        raise RuntimeError(f"{dst} is {size:.1f} MB even without most of the buffer (max {max_mb} MB)")
+    return {"mb": size, "buffer_slots": float(min(slots, int(buf["size"])) if buf is not None else 0)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m latent_controller.resumable", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("src", help="a training checkpoint (RUN/latest.pt)")
+    p.add_argument("dst", help="the compact copy to commit")
+    p.add_argument("--max-mb", type=float, default=20.0, help="size limit of the copy (default 20)")
+    args = p.parse_args(argv)
+    r = compact(args.src, args.dst, args.max_mb)
+    print(f"wrote {args.dst}: {r['mb']:.1f} MB, {int(r['buffer_slots'])} buffer slots")
+
+
+if __name__ == "__main__":
+    main()
