@@ -23,7 +23,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .builder import BUILDER_VERSION, build_mjcf
+from .mjcf import BUILDER_VERSION, spec_to_mjcf
 from .spec import CharacterSpec, mirror_name
 
 __all__ = ["get_lengthranges", "sample_lengthranges", "cache_dir", "cache_path", "N_SAMPLES", "MARGIN"]
@@ -49,7 +49,7 @@ def cache_path(spec: CharacterSpec, n_samples: int = N_SAMPLES) -> Path:
 
 def sample_lengthranges(spec: CharacterSpec, n_samples: int = N_SAMPLES, seed: int = 0) -> dict[str, tuple[float, float]]:
     """Sample tendon lengths over random joint configurations (no caching)."""
-    model = mujoco.MjModel.from_xml_string(build_mjcf(spec, actuators=False))
+    model = mujoco.MjModel.from_xml_string(spec_to_mjcf(spec))  # tendons only
     data = mujoco.MjData(model)
     rng = np.random.default_rng(seed)
     hinge = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
