@@ -45,7 +45,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from tasks.common import LatentTaskEnv, run_cli, sphere_marker
+from tasks.base import LatentTaskEnv, sphere_marker
 
 
 class NavigateEnv(LatentTaskEnv):
@@ -142,10 +142,12 @@ class NavigateEnv(LatentTaskEnv):
 
 
 def main(argv=None):
-    from tasks.common import main as _main
+    from tasks.cli import main as _main
 
     return _main("navigate", argv)
 
 
 if __name__ == "__main__":
+    from tasks.cli import run_cli
+
     run_cli("navigate")

@@ -43,7 +43,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from tasks.common import LatentTaskEnv, run_cli, sphere_marker
+from tasks.base import LatentTaskEnv, load_task_config, sphere_marker
 
 SHAPES = ("bernoulli", "gerono")
 
@@ -148,8 +148,6 @@ class RibbonEnv(LatentTaskEnv):
 
     def __init__(self, character: str = "chimanoid", checkpoint: Any = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
-        from tasks.common import load_task_config
-
         lookahead = int(load_task_config("ribbon", character, kwargs)["lookahead"])
         if lookahead < 1:
             raise ValueError(f"lookahead must be >= 1, got {lookahead}")
@@ -240,10 +238,12 @@ class RibbonEnv(LatentTaskEnv):
 
 
 def main(argv=None):
-    from tasks.common import main as _main
+    from tasks.cli import main as _main
 
     return _main("ribbon", argv)
 
 
 if __name__ == "__main__":
+    from tasks.cli import run_cli
+
     run_cli("ribbon")

@@ -16,7 +16,7 @@ import yaml
 import freemusco_envs  # noqa: F401
 from freemusco_envs.locomotion import LocomotionEnv
 from latent_controller import LatentController
-from tasks import common, load_policy
+from tasks import base, controllers, evaluation, hyperparams, load_policy, plots, policies, training
 from tasks.ribbon import RibbonPath, lemniscate, resample_closed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -116,7 +116,7 @@ def test_navigate_config_errors(ckpt):
 
 
 def test_controller_from_env_var(ckpt_dir, monkeypatch):
-    monkeypatch.setenv(common.CHECKPOINT_DIR_ENV, str(ckpt_dir))
+    monkeypatch.setenv(controllers.CHECKPOINT_DIR_ENV, str(ckpt_dir))
     env = gym.make(NAV)
     assert env.unwrapped.controller_source == str(ckpt_dir / "chimanoid.pt")
     env.close()
@@ -184,7 +184,7 @@ def test_ribbon_env_teleport_along_path(ckpt):
     assert (np.diff(fr) > 0).all()
     # the observation holds the next four waypoints in the heading frame
     tg = u.targets()
-    np.testing.assert_allclose(obs[-8:].reshape(4, 2), common.rotate_to_heading(tg - u.root_xy, u.yaw), atol=1e-5)
+    np.testing.assert_allclose(obs[-8:].reshape(4, 2), base.rotate_to_heading(tg - u.root_xy, u.yaw), atol=1e-5)
     env.close()
 
 
@@ -202,7 +202,7 @@ def test_ppo_yml_parses():
             assert k in hp, (eid, k)
         assert isinstance(hp["n_timesteps"], float) and isinstance(hp["learning_rate"], float)
         assert 1 <= hp["n_envs"] <= 4 and 2e5 <= hp["n_timesteps"] <= 1e6 and hp["policy"] == "MlpPolicy"
-        ppo, setup = common.prepare_hyperparams(common.read_hyperparams(path, eid))
+        ppo, setup = hyperparams.prepare_hyperparams(hyperparams.read_hyperparams(path, eid))
         assert ppo["policy_kwargs"]["net_arch"] == {"pi": [256, 256], "vf": [256, 256]}
         assert ppo["policy_kwargs"]["activation_fn"] is torch.nn.ReLU
         assert setup["normalize"] and setup["n_envs"] == hp["n_envs"]
@@ -210,16 +210,16 @@ def test_ppo_yml_parses():
 
 
 def test_safe_eval_whitelist():
-    assert common.safe_eval("{'norm_obs': True, 'norm_reward': False}") == {"norm_obs": True, "norm_reward": False}
-    assert common.safe_eval("dict(a=[1, -2.5], b=(3,), c=th.optim.Adam)")["c"] is torch.optim.Adam
+    assert hyperparams.safe_eval("{'norm_obs': True, 'norm_reward': False}") == {"norm_obs": True, "norm_reward": False}
+    assert hyperparams.safe_eval("dict(a=[1, -2.5], b=(3,), c=th.optim.Adam)")["c"] is torch.optim.Adam
     for bad in ("__import__('os').system('true')", "nn.Module", "open('x')", "dict(**x)", "[x for x in y]",
                 "(1).__class__", "lambda: 0"):
         with pytest.raises(ValueError):
-            common.safe_eval(bad)
-    _, setup = common.prepare_hyperparams({"normalize": "dict(norm_obs=True, norm_reward=False)", "gamma": 0.9,
+            hyperparams.safe_eval(bad)
+    _, setup = hyperparams.prepare_hyperparams({"normalize": "dict(norm_obs=True, norm_reward=False)", "gamma": 0.9,
                                            "n_timesteps": 10})
     assert setup["normalize_kwargs"] == {"norm_obs": True, "norm_reward": False, "gamma": 0.9}
-    ppo, _ = common.prepare_hyperparams({"learning_rate": "lin_1e-3", "n_timesteps": 10})
+    ppo, _ = hyperparams.prepare_hyperparams({"learning_rate": "lin_1e-3", "n_timesteps": 10})
     assert ppo["learning_rate"](0.5) == pytest.approx(5e-4)
 
 
@@ -227,7 +227,7 @@ def test_safe_eval_whitelist():
 @pytest.fixture(scope="module")
 def trained(ckpt, tmp_path_factory):
     out = tmp_path_factory.mktemp("nav")
-    summary = common.train("navigate", "chimanoid", out=out, timesteps=64, seed=0, checkpoint=ckpt,
+    summary = training.train("navigate", "chimanoid", out=out, timesteps=64, seed=0, checkpoint=ckpt,
                            hyperparam_overrides={"n_steps": 32, "batch_size": 32, "n_epochs": 1, "n_envs": 1},
                            eval_freq=64, eval_episodes=1, save_freq=32, progress=False, verbose=0)
     return out, summary
@@ -265,9 +265,9 @@ def test_cli_eval_reports_and_plots(trained, ckpt, tmp_path, capsys):
     assert (tmp_path / "n" / "navigate_trajectories.png").stat().st_size > 1000
     assert (tmp_path / "n" / "eval_navigate.json").is_file()
     # any policy with the right spaces works for the ribbon evaluation (here: the default behaviour)
-    r = common.evaluate_ribbon(lambda o: np.zeros(8, np.float32), RIB, episodes=1, env_kwargs={"checkpoint": ckpt})
+    r = evaluation.evaluate_ribbon(lambda o: np.zeros(8, np.float32), RIB, episodes=1, env_kwargs={"checkpoint": ckpt})
     assert 0.0 <= r["metrics"]["mean_lap_fraction"] <= 1.0 and r["metrics"]["mean_lateral_deviation_m"] >= 0
-    common.plot_trajectories("ribbon", r, tmp_path / "r.png")
+    plots.plot_trajectories("ribbon", r, tmp_path / "r.png")
     assert (tmp_path / "r.png").is_file()
     with pytest.raises(SystemExit) as e:
         navigate.main(["--help"])
@@ -278,7 +278,7 @@ def test_cli_eval_reports_and_plots(trained, ckpt, tmp_path, capsys):
 def test_cli_eval_only_without_shipped_policy(ckpt, tmp_path, monkeypatch):
     from tasks import ribbon
 
-    monkeypatch.setattr(common, "PRETRAINED_DIR", tmp_path)
+    monkeypatch.setattr(policies, "PRETRAINED_DIR", tmp_path)
     with pytest.raises(SystemExit) as e:
         ribbon.main(["--eval-only", "--checkpoint", ckpt, "--out", str(tmp_path / "r")])
     assert "python -m tasks.ribbon --character chimanoid" in str(e.value)
@@ -289,13 +289,13 @@ def test_cli_eval_only_without_shipped_policy(ckpt, tmp_path, monkeypatch):
 def test_video(trained, ckpt, tmp_path):
     out, _ = trained
     policy = load_policy(NAV, path=out / "model.zip")
-    v = common.record_video(policy, NAV, tmp_path / "v.mp4", seconds=0.06, env_kwargs={"checkpoint": ckpt},
+    v = evaluation.record_video(policy, NAV, tmp_path / "v.mp4", seconds=0.06, env_kwargs={"checkpoint": ckpt},
                             width=96, height=64)
     assert v.stat().st_size > 0
 
 
 def test_rl_zoo3_train_subprocess(ckpt_dir, tmp_path):
-    env = {**os.environ, common.CHECKPOINT_DIR_ENV: str(ckpt_dir), "MUJOCO_GL": "egl"}
+    env = {**os.environ, controllers.CHECKPOINT_DIR_ENV: str(ckpt_dir), "MUJOCO_GL": "egl"}
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", NAV, "--gym-packages", "freemusco_envs",
            "--conf-file", str(ROOT / "configs" / "hyperparams" / "ppo.yml"), "-n", "64",
            "--hyperparams", "n_steps:32", "batch_size:32", "n_envs:1", "n_epochs:1",
@@ -312,15 +312,15 @@ def test_rl_zoo3_train_subprocess(ckpt_dir, tmp_path):
 
 def test_controller_mismatch_warning(trained, ckpt, tmp_path):
     out, _ = trained
-    assert common.controller_mismatch(out / "model.zip", ckpt) is None
+    assert policies.controller_mismatch(out / "model.zip", ckpt) is None
     loco = LocomotionEnv(character="chimanoid")
     torch.manual_seed(1)
     LatentController.from_env(loco, SMALL).save(tmp_path / "other.pt")
     loco.close()
-    assert "another low-level controller" in common.controller_mismatch(out / "model.zip", str(tmp_path / "other.pt"))
+    assert "another low-level controller" in policies.controller_mismatch(out / "model.zip", str(tmp_path / "other.pt"))
     policy = load_policy(NAV, path=out)
     with pytest.raises(ValueError, match="does not match"):  # a policy for another latent size
-        common.check_policy_spaces(policy, gym.make(NAV, checkpoint=ckpt, reach_radius=0.5).unwrapped.latent_env)
+        policies.check_policy_spaces(policy, gym.make(NAV, checkpoint=ckpt, reach_radius=0.5).unwrapped.latent_env)
 
 
 @pytest.mark.filterwarnings("ignore:.*infinity")

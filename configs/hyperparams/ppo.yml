@@ -1,5 +1,5 @@
 # PPO hyperparameters for the FreeMusco tasks, in rl-zoo3 format (top-level keys = env ids).
-# Used by `python -m tasks.navigate|ribbon` (tasks/common.py parses policy_kwargs with a whitelist,
+# Used by `python -m tasks.navigate|ribbon` (tasks/hyperparams.py parses policy_kwargs with a whitelist,
 # no eval) and by rl-zoo3 itself:
 #   python -m rl_zoo3.train --algo ppo --env FreeMusco/ChimanoidNavigate-v0 --gym-packages freemusco_envs \
 #       --conf-file configs/hyperparams/ppo.yml [--env-kwargs checkpoint:"'runs/chimanoid/latest.pt'"]

@@ -1,0 +1,152 @@
+"""Trained task policies: where the shipped ones live (``tasks/pretrained/<slug>.zip`` + its
+VecNormalize ``.pkl``), loading a PPO zip as a deterministic ``policy(obs) -> action``
+(:class:`Policy`, :func:`load_policy`, :func:`load_policy_files`), and the checks that a policy fits
+an env (:func:`check_policy_spaces`) and the low-level controller it was trained with
+(:func:`controller_mismatch`). Stable-Baselines3 is imported when a policy is loaded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from freemusco_envs.registration import env_id as make_env_id
+from tasks.controllers import file_sha256
+
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+PRETRAINED_DIR = PACKAGE_DIR / "pretrained"
+
+
+def slug(env_id: str) -> str:
+    """File-name form of an env id: ``FreeMusco/ChimanoidNavigate-v0`` -> ``FreeMusco-ChimanoidNavigate-v0``."""
+    return env_id.replace("/", "-")
+
+
+def shipped_policy_paths(env_id: str) -> tuple[Path, Path]:
+    """``tasks/pretrained/<slug>.zip`` and its ``<slug>_vecnormalize.pkl``."""
+    s = slug(env_id)
+    return PRETRAINED_DIR / f"{s}.zip", PRETRAINED_DIR / f"{s}_vecnormalize.pkl"
+
+
+def vecnormalize_path_for(model_path: Path) -> Path | None:
+    """The VecNormalize statistics saved beside a model zip (``<stem>_vecnormalize.pkl``,
+    ``vecnormalize.pkl`` in the same folder, or rl-zoo3's ``<stem>/vecnormalize.pkl``), or None."""
+    for p in (model_path.with_name(f"{model_path.stem}_vecnormalize.pkl"), model_path.parent / "vecnormalize.pkl",
+              model_path.parent / model_path.stem / "vecnormalize.pkl"):  # the last: rl-zoo3's layout
+        if p.is_file():
+            return p
+    return None
+
+
+def training_command(task: str, character: str) -> str:
+    eid = make_env_id(character, task.capitalize())
+    model, vn = shipped_policy_paths(eid)
+
+    def rel(p: Path) -> str:
+        try:
+            return str(p.relative_to(PACKAGE_DIR.parent))
+        except ValueError:
+            return str(p)
+
+    return (f"python -m tasks.{task} --character {character} --out runs/{task}-{character} && "
+            f"cp runs/{task}-{character}/model.zip {rel(model)} && "
+            f"cp runs/{task}-{character}/vecnormalize.pkl {rel(vn)}")
+
+
+class Policy:
+    """A trained PPO policy as ``policy(obs) -> action`` (deterministic), with the VecNormalize
+    observation statistics applied first (reward statistics are irrelevant here). Accepts one
+    observation ``(D,)`` or a batch ``(B, D)``."""
+
+    def __init__(self, model: Any, vecnormalize: Any | None, source: str = "") -> None:
+        self.model = model
+        self.vecnormalize = vecnormalize
+        self.source = source
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        vn = self.vecnormalize
+        if vn is None or not getattr(vn, "norm_obs", True):
+            return obs
+        return vn.normalize_obs(obs).astype(np.float32)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(self.normalize(obs), deterministic=True)
+        return action
+
+
+def load_policy_files(model_path: str | os.PathLike, vecnormalize_path: str | os.PathLike | None = None) -> Policy:
+    """Load a PPO zip (and its VecNormalize ``.pkl``, found beside it when not given) as a :class:`Policy`."""
+    import pickle
+
+    from stable_baselines3 import PPO
+
+    model_path = Path(model_path)
+    if not model_path.is_file():
+        raise FileNotFoundError(f"policy not found: {model_path}")
+    custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
+    model = PPO.load(model_path, device="cpu", custom_objects=custom)
+    vn_path = Path(vecnormalize_path) if vecnormalize_path else vecnormalize_path_for(model_path)
+    vn = None
+    if vn_path is not None:
+        with open(vn_path, "rb") as f:  # VecNormalize.load without a venv: only the statistics are needed
+            vn = pickle.load(f)
+        vn.training = False
+    return Policy(model, vn, str(model_path))
+
+
+def load_policy(env_id: str, path: str | os.PathLike | None = None) -> Policy:
+    """A trained task policy as a callable ``policy(obs) -> action`` (deterministic), with its
+    VecNormalize observation statistics applied.
+
+    Without ``path`` the shipped policy ``tasks/pretrained/<slug>.zip`` (+ ``<slug>_vecnormalize.pkl``)
+    of ``env_id`` (e.g. ``FreeMusco/ChimanoidNavigate-v0`` -> ``FreeMusco-ChimanoidNavigate-v0``) is
+    loaded; ``path`` may be a model ``.zip`` or a training output folder (``model.zip`` +
+    ``vecnormalize.pkl``). A missing policy raises ``FileNotFoundError`` naming the training command.
+    """
+    if path is not None:
+        p = Path(path)
+        return load_policy_files(p / "model.zip" if p.is_dir() else p)
+    model, _ = shipped_policy_paths(env_id)
+    if not model.is_file():
+        name = env_id.split("/")[-1].split("-")[0]
+        task = next((t for t in ("Navigate", "Ribbon") if name.endswith(t)), None)
+        hint = training_command(task.lower(), name[: -len(task)].lower()) if task else "python -m tasks.navigate --help"
+        raise FileNotFoundError(f"no shipped policy for {env_id} at {model}; train one with\n  {hint}")
+    return load_policy_files(model)
+
+
+def check_policy_spaces(policy: Any, env: gym.Env) -> None:
+    """A policy object with spaces (e.g. :class:`Policy`) must fit the env (a policy trained on
+    another character or low-level controller does not)."""
+    for what in ("observation_space", "action_space"):
+        ps = getattr(policy, what, None)
+        if ps is not None and getattr(ps, "shape", None) != getattr(env, what).shape:
+            raise ValueError(f"policy {what} {ps.shape} does not match the env's {getattr(env, what).shape} "
+                             f"(trained for another character or low-level controller?)")
+
+
+def controller_mismatch(model_path: str | os.PathLike, controller_source: str) -> str | None:
+    """A warning when the ``train.json`` beside a policy names a low-level controller whose file
+    hash differs from the one the env now uses (the policy's latents would mean other motions)."""
+    mp = Path(model_path)
+    for meta in (mp.with_suffix(".json"), mp.parent / "train.json"):
+        if meta.is_file():
+            try:
+                want = json.loads(meta.read_text()).get("controller_sha256")
+            except (OSError, ValueError):
+                return None
+            have = file_sha256(controller_source)
+            if want and have and want != have:
+                return (f"warning: the policy was trained with another low-level controller (sha256 {want[:12]}…) "
+                        f"than {controller_source} ({have[:12]}…)")
+            return None
+    return None
