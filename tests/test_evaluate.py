@@ -94,7 +94,7 @@ def test_step_lengths_symmetric_walk():
 
 def test_evaluate_end_to_end_constant_policy(tmp_path):
     pytest.importorskip("matplotlib")
-    from latent_controller.evaluate import EvalConfig, evaluate, make_env
+    from latent_controller.evaluation import EvalConfig, evaluate, make_env
 
     env = make_env("humanoid")
     nm = env.unwrapped.n_muscles
@@ -136,7 +136,8 @@ def test_evaluate_end_to_end_constant_policy(tmp_path):
 
 
 def test_turn_time_and_cli_help(capsys):
-    from latent_controller.evaluate import _turn_time, main
+    from latent_controller.evaluate import main  # the CLI shim
+    from latent_controller.evaluation.measures import _turn_time
 
     dt = 0.03
     facing = np.minimum(np.arange(100) * dt * math.radians(90), math.radians(90))  # 90 deg/s, then holds

@@ -1,0 +1,75 @@
+"""The command line ``python -m latent_controller.evaluate`` (:func:`main`): load a checkpoint or the
+character's pretrained controller, evaluate it (:func:`~latent_controller.evaluation.suite.evaluate`)
+and print the targets table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from latent_controller.evaluation.config import SECTIONS
+from latent_controller.evaluation.report import markdown_report
+from latent_controller.evaluation.runner import make_env
+from latent_controller.evaluation.suite import evaluate
+
+
+def _load_controller(character: str, checkpoint: str | None):
+    if checkpoint:
+        from latent_controller.controller import LatentController
+
+        return LatentController.load(checkpoint), str(checkpoint)
+    try:
+        from latent_controller import load_pretrained
+    except ImportError:  # older package without the helper: same file layout
+        from latent_controller.controller import LatentController
+
+        path = Path(__file__).resolve().parents[1] / "pretrained" / f"{character}.pt"
+        if not path.is_file():
+            raise FileNotFoundError(f"no pretrained controller at {path}; pass --checkpoint") from None
+        return LatentController.load(path), str(path)
+    return load_pretrained(character), f"pretrained:{character}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m latent_controller.evaluate",
+        description="Evaluate a FreeMusco controller in the real simulator: speed tracking, direction and "
+                    "turning, robustness to goal switches, energy and gait, latent space, throughput.",
+    )
+    p.add_argument("--character", required=True, help="character name (humanoid, chimanoid, ostrich, ...)")
+    p.add_argument("--checkpoint", default=None, help="LatentController checkpoint (.pt); default: the pretrained one")
+    p.add_argument("--out", required=True, help="output folder for metrics.json, metrics.md and plots")
+    p.add_argument("--video", action="store_true", help="also record demo.mp4, demo.gif and demo.png")
+    p.add_argument("--quick", action="store_true", help="fewer and shorter conditions (smoke run)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="run only these sections")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = p.parse_args(argv)
+
+    import torch
+
+    from latent_controller.threads import limit_threads
+
+    limit_threads(1)  # torch and numpy's BLAS: one thread (enables the controller's numpy fast path)
+    torch.manual_seed(args.seed)
+    try:
+        ctrl, ckpt = _load_controller(args.character, args.checkpoint)
+    except (FileNotFoundError, ImportError) as e:
+        print(f"error: cannot load a controller for '{args.character}': {e}", file=sys.stderr)
+        return 2
+    env = make_env(args.character)
+    if hasattr(ctrl, "check_env"):
+        ctrl.check_env(env)
+    m = evaluate(
+        args.character, ctrl.act, args.out, env=env, decode=getattr(ctrl, "decode", None),
+        state_dim=getattr(ctrl, "state_dim", None), latent_dim=getattr(ctrl, "latent_dim", None),
+        checkpoint=ckpt, seed=args.seed, video=args.video, quick=args.quick, sections=args.sections,
+        progress=not args.no_progress,
+    )
+    env.close()
+    print(markdown_report(m).split("\n## Speed")[0])
+    print(f"wrote {Path(args.out) / 'metrics.json'}")
+    return 0
