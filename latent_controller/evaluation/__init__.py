@@ -2,8 +2,9 @@
 
 - :mod:`~latent_controller.evaluation.config`: what runs (sections, :class:`EvalConfig`);
 - :mod:`~latent_controller.evaluation.runner`: the episode runner and its per-step record;
-- :mod:`~latent_controller.evaluation.measures`: each measure (speed, direction, robustness,
-  energy and gait, latent space, throughput);
+- :mod:`~latent_controller.evaluation.measures`: each measure (``measure_speed_tracking``,
+  ``measure_direction``, ``measure_robustness``, ``measure_energy_gait``, ``measure_latent_space``,
+  ``measure_throughput``);
 - :mod:`~latent_controller.evaluation.targets`: the project's thresholds, pass / fail;
 - :mod:`~latent_controller.evaluation.plots` and :mod:`~latent_controller.evaluation.video`: PNGs
   and the demo video;
@@ -31,14 +32,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering, before mujoco c
 
 from latent_controller.evaluation.cli import main  # noqa: E402
 from latent_controller.evaluation.config import SECTIONS, EvalConfig, default_speeds  # noqa: E402
-from latent_controller.evaluation.measures import (  # noqa: E402
-    measure_direction,
-    measure_energy_gait,
-    measure_latent_space,
-    measure_robustness,
-    measure_speed_tracking,
-    measure_throughput,
-)
 from latent_controller.evaluation.report import json_safe, markdown_report  # noqa: E402
 from latent_controller.evaluation.runner import Runner, Trace, make_env, wrap_angle  # noqa: E402
 from latent_controller.evaluation.suite import evaluate  # noqa: E402
@@ -47,6 +40,5 @@ from latent_controller.evaluation.video import record_video  # noqa: E402
 
 __all__ = [
     "SECTIONS", "EvalConfig", "Runner", "Trace", "default_speeds", "evaluate", "json_safe", "main", "make_env",
-    "markdown_report", "measure_direction", "measure_energy_gait", "measure_latent_space", "measure_robustness",
-    "measure_speed_tracking", "measure_throughput", "record_video", "targets", "wrap_angle",
+    "markdown_report", "record_video", "targets", "wrap_angle",
 ]
