@@ -373,7 +373,9 @@ class Trainer:
         c = self.config["probe"]
         t0 = time.perf_counter()
         if self._probe_env is None:
-            kwargs = {**self.config["env"]["kwargs"], "random_initial_heading": False}
+            # the env's default fall rule, whatever rule collection uses: probes stay comparable
+            kwargs = {k: v for k, v in self.config["env"]["kwargs"].items() if not k.startswith("fall_")}
+            kwargs["random_initial_heading"] = False
             self._probe_env = gym.make(self.config["env"]["id"], **kwargs)
         m = run_probe(self._probe_env, self.controller, self.world_model, int(self.config["policy"]["horizon"]),
                       episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]))
