@@ -5,7 +5,10 @@
 env:
   id: FreeMusco/Humanoid-v0
   character: humanoid        # must match env.unwrapped.character_name
-  kwargs: {}                 # passed to gymnasium.make (free-form)
+  kwargs:                    # passed to gymnasium.make (free-form)
+    fall_height_fraction: 0.8  # collection ends an episode once the root is 20 % low for 3 steps, so
+    fall_patience: 3           # the buffer holds recoverable states, not 10 steps of lying down
+                               # (probes and evaluation keep the env's default rule)
 
 seed: 0
 device: cpu                  # cpu | cuda
