@@ -1,6 +1,7 @@
 """Export a trained controller for shipping: ``python -m latent_controller.export RUN_DIR DST``.
 
-Reads ``RUN_DIR/latest.pt`` (controller + training state), keeps only the controller, stores the
+Reads ``RUN_DIR/latest.pt`` (controller + training state; ``--checkpoint best.pt`` takes the
+controller kept by the in-MuJoCo probe instead), keeps only the controller, stores the
 network weights in float16 (``--no-half`` keeps float32; normalisation statistics always stay
 float32) and records its provenance: iterations, environment steps, training wall-clock, the
 run's config and the commands given with ``--command`` (repeatable, in order). Loading casts
@@ -17,14 +18,18 @@ import torch
 from latent_controller.controller import LatentController, atomic_save
 
 
-def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: list[str] | None = None) -> dict:
-    """Write the shipped checkpoint ``dst`` from the run in ``run_dir``; returns its provenance."""
-    src = Path(run_dir) / "latest.pt"
+def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: list[str] | None = None,
+           checkpoint: str = "latest.pt") -> dict:
+    """Write the shipped checkpoint ``dst`` from ``run_dir/checkpoint``; returns its provenance."""
+    src = Path(run_dir) / checkpoint
     if not src.is_file():
         raise FileNotFoundError(f"no training checkpoint at {src}")
     data = torch.load(src, map_location="cpu", weights_only=True)
     LatentController.from_checkpoint(data)  # validates before anything is written
     training = data.pop("training", None) or {}
+    if not training:  # best.pt records where in the run it was taken
+        training = {k: data.pop(k) for k in ("iteration", "env_steps", "elapsed_s") if k in data}
+    probe = data.pop("probe", None)
     if half:
         norm_keys = ("state_norm.", "goal_norm.")
         data["networks"] = {
@@ -37,7 +42,10 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
         "train_wall_clock_s": float(training.get("elapsed_s", 0.0)),
         "commands": list(commands or []),
         "weights_dtype": "float16" if half else "float32",
+        "source": checkpoint,
     }
+    if probe:
+        provenance["probe"] = probe
     data["provenance"] = provenance
     atomic_save(data, dst)
     return provenance
@@ -49,9 +57,10 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("run_dir", help="training output folder (holds latest.pt)")
     p.add_argument("dst", help="shipped checkpoint, e.g. latent_controller/pretrained/chimanoid.pt")
     p.add_argument("--no-half", action="store_true", help="keep float32 weights")
+    p.add_argument("--checkpoint", default="latest.pt", help="which checkpoint of the run: latest.pt (default) or best.pt")
     p.add_argument("--command", action="append", default=[], help="a training command to record (repeatable)")
     args = p.parse_args(argv)
-    prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command)
+    prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command, checkpoint=args.checkpoint)
     size = Path(args.dst).stat().st_size / 1e6
     print(f"wrote {args.dst} ({size:.1f} MB): {prov['iterations']} iterations, {prov['env_steps']} env steps, "
           f"{prov['train_wall_clock_s'] / 3600:.2f} h of training")

@@ -196,7 +196,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     trainer.best_probe_score = last["probe/score"]
                     trainer.controller.save(out / "best.pt", extra={"probe": {k: v for k, v in last.items()
                                                                                if k.startswith(("probe/", "wm/onpolicy"))},
-                                                                     "iteration": trainer.iteration})
+                                                                     "iteration": trainer.iteration,
+                                                                     "env_steps": trainer.env_steps,
+                                                                     "elapsed_s": trainer.elapsed_s})
                 if bar is None:
                     print(f"probe it {trainer.iteration}: stand {last['probe/stand_time_up']:.2f}s "
                           f"walk {last['probe/walk_time_up']:.2f}s (err {last['probe/walk_speed_error']:.2f}) "

@@ -28,3 +28,13 @@ def test_export_half_and_provenance(tmp_path):
 def test_export_missing_run(tmp_path):
     with pytest.raises(FileNotFoundError, match="latest.pt"):
         export(tmp_path, tmp_path / "x.pt")
+
+
+def test_export_best_by_probe(tmp_path):
+    out = tmp_path / "run"
+    run(out, "--iterations", "2")  # the first iteration of a run is probed, so best.pt exists
+    assert (out / "best.pt").exists()
+    prov = export(out, tmp_path / "best_shipped.pt", checkpoint="best.pt")
+    assert prov["source"] == "best.pt" and prov["iterations"] == 1 and prov["env_steps"] > 0
+    assert "probe/stand_time_up" in prov["probe"]
+    LatentController.load(tmp_path / "best_shipped.pt")
