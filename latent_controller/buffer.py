@@ -103,6 +103,27 @@ class ReplayBuffer:
             "goal": self.goal[idx[:-1]],
         }
 
+    def sample_windows_upto(self, batch: int, k: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Windows of up to ``k`` steps from any non-terminal state, cut at the segment's end:
+        like :meth:`sample_windows` plus ``length`` (B,) = transitions in each window (states past it
+        repeat the last one) and ``fell`` (B,) = the window ends at a segment's fall."""
+        starts = self.window_starts(1)
+        if len(starts) == 0:
+            raise ValueError("replay buffer is empty")
+        i0 = starts[rng.integers(0, len(starts), batch)]
+        length = np.minimum(self.steps_to_end()[i0], k)
+        t = np.minimum(np.arange(k + 1)[:, None], length[None, :])  # (k+1, B)
+        idx = (i0[None, :] + t) % self.capacity
+        last = idx[-1]
+        return {
+            "sim_state": self.sim_state[idx],
+            "action": self.action[idx[:-1]],
+            "energy": self.energy[idx[:-1]],
+            "goal": self.goal[(i0[None, :] + np.minimum(np.arange(k)[:, None], length[None, :] - 1)) % self.capacity],
+            "length": length,
+            "fell": self.fell[last] & ~self.linked[last],
+        }
+
     def sample_states(self, batch: int, rng: np.random.Generator, min_steps: int = 1) -> np.ndarray:
         """Random states with at least ``min_steps`` recorded transitions after them inside their
         segment (so never closer than that to a fall), (B, S). ``min_steps = 1``: any

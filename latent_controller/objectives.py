@@ -32,29 +32,35 @@ def _as_3d(x: torch.Tensor) -> torch.Tensor:
     return x.unsqueeze(-1) if x.dim() == 2 else x
 
 
-def averaged_loss(pred: torch.Tensor, target: torch.Tensor, gamma: float) -> torch.Tensor:
-    """``mean_b || (1/T) sum_t gamma^t pred_t - (1/T) sum_t gamma^t target_t ||_1``; (T, B[, D])."""
+def averaged_loss(pred: torch.Tensor, target: torch.Tensor, gamma: float, reduce: bool = True) -> torch.Tensor:
+    """``mean_b || (1/T) sum_t gamma^t pred_t - (1/T) sum_t gamma^t target_t ||_1``; (T, B[, D]).
+    ``reduce=False``: the per-sample values (B,)."""
     pred, target = _as_3d(pred), _as_3d(target).expand_as(_as_3d(pred))
     T = pred.shape[0]
     w = discount(T, gamma, pred).view(T, 1, 1)
     diff = (w * pred).sum(0) / T - (w * target).sum(0) / T
-    return diff.abs().sum(-1).mean()
+    per = diff.abs().sum(-1)
+    return per.mean() if reduce else per
 
 
-def step_loss(pred: torch.Tensor, target: torch.Tensor, gamma: float) -> torch.Tensor:
-    """``mean_b (1/T) sum_t gamma^t || pred_t - target_t ||_1``; (T, B[, D])."""
+def step_loss(pred: torch.Tensor, target: torch.Tensor, gamma: float, reduce: bool = True) -> torch.Tensor:
+    """``mean_b (1/T) sum_t gamma^t || pred_t - target_t ||_1``; (T, B[, D]).
+    ``reduce=False``: the per-sample values (B,)."""
     pred, target = _as_3d(pred), _as_3d(target).expand_as(_as_3d(pred))
     T = pred.shape[0]
     w = discount(T, gamma, pred).view(T, 1)
-    return ((w * (pred - target).abs().sum(-1)).sum(0) / T).mean()
+    per = (w * (pred - target).abs().sum(-1)).sum(0) / T
+    return per.mean() if reduce else per
 
 
 LOSS_FORMS = {"averaged": averaged_loss, "step": step_loss}
 
 
-def action_regularization(actions: torch.Tensor, l2: float, l1: float) -> torch.Tensor:
-    """ControlVAE's excitation cost ``l2 * sum_d a_d^2 + l1 * sum_d |a_d|``, averaged over (T, B)."""
-    return (l2 * actions.square().sum(-1) + l1 * actions.abs().sum(-1)).mean()
+def action_regularization(actions: torch.Tensor, l2: float, l1: float, reduce: bool = True) -> torch.Tensor:
+    """ControlVAE's excitation cost ``l2 * sum_d a_d^2 + l1 * sum_d |a_d|``, averaged over (T, B)
+    (``reduce=False``: over T only, (B,))."""
+    per = l2 * actions.square().sum(-1) + l1 * actions.abs().sum(-1)
+    return per.mean() if reduce else per.mean(0)
 
 
 def kl_weight(iteration: int, start: float, end: float, ramp_iterations: int) -> float:
@@ -84,6 +90,7 @@ def locomotion_objective(
     *,
     layout: StateLayout,
     target_height: float,
+    reduce: bool = True,
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """Weighted locomotion objective and its (unweighted) terms.
 
@@ -93,7 +100,8 @@ def locomotion_objective(
     Terms: vel (root horizontal velocity vs goal velocity), dir (root facing unit vector vs goal
     facing), height (one-sided ``relu(target_height - root height)``), up (root z axis vs world
     up), pose (posture vs goal posture), energy (scaled energy vs goal), and ``action``
-    (excitation cost, when the trajectory carries actions).
+    (excitation cost, when the trajectory carries actions). ``reduce=False`` returns per-sample
+    values (B,) instead of batch means.
     """
     s = traj.sim_state
     T = s.shape[0]
@@ -109,20 +117,20 @@ def locomotion_objective(
         "energy": (traj.energy, g[..., 4]),
     }
     terms: dict[str, torch.Tensor] = {}
-    total = s.new_zeros(())
+    total = s.new_zeros(()) if reduce else s.new_zeros(s.shape[1])
     for name in TERMS:
         form = forms.get(name, "step")
         if form not in LOSS_FORMS:
             raise ValueError(f"objective term '{name}': unknown form '{form}' (valid: {FORMS})")
         w = float(weights.get(name, 0.0))
         pred, target = preds[name]
-        value = LOSS_FORMS[form](pred, target, gamma)
+        value = LOSS_FORMS[form](pred, target, gamma, reduce)
         terms[name] = value
         if w:
             total = total + w * value
     l2, l1 = float(weights.get("action_l2", 0.0)), float(weights.get("action_l1", 0.0))
     if traj.action is not None and (l2 or l1):
-        terms["action"] = action_regularization(traj.action, l2, l1)
+        terms["action"] = action_regularization(traj.action, l2, l1, reduce)
         total = total + terms["action"]
     unknown = set(weights) - set(TERMS) - {"action_l2", "action_l1"}
     if unknown:

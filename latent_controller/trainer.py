@@ -38,6 +38,7 @@ from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector import VectorEnvCollector
 from latent_controller.controller import LatentController, env_metadata
+from latent_controller.critic import CriticLearner
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
 from latent_controller.probe import probe_keys, run_probe
 from latent_controller.threads import limit_threads
@@ -128,9 +129,12 @@ class Trainer:
         self.weights.update(action_l2=float(obj["action_l2"]), action_l1=float(obj["action_l1"]))
         self.forms = {k: v["form"] for k, v in obj["terms"].items()}
         self.value = FallRiskLearner(self.layout, cfg["value"], self.device) if cfg["value"]["enabled"] else None
+        self.critic = (CriticLearner(self.layout, cfg["critic"], self.weights, float(cfg["policy"]["gamma"]),
+                                     self.target_height, self.energy_scale, self.device)
+                       if cfg["critic"]["enabled"] else None)
         self.iteration = 0
         self.env_steps = 0
-        self.skipped = {"world_model": 0, "policy": 0, "value": 0}  # non-finite losses skipped (cumulative)
+        self.skipped = {"world_model": 0, "policy": 0, "value": 0, "critic": 0}  # non-finite losses skipped (cumulative)
         self.elapsed_s = 0.0
         self.best_probe_score = -math.inf
         self._probe_env: gym.Env | None = None
@@ -194,6 +198,8 @@ class Trainer:
             self.controller.goal_norm.update(sf.goal_features(s, g, self.layout))
             if self.value is not None:
                 self.value.observe(s)
+            if self.critic is not None:
+                self.critic.observe(s, g)
         self.env_steps += res.n_transitions
         return {f"collect/{k}": v for k, v in res.stats.items()}
 
@@ -273,6 +279,12 @@ class Trainer:
             kls.append(kl)
         return Trajectory(torch.stack(states), torch.stack(energies), torch.stack(actions)), torch.stack(kls)
 
+    def current_weights(self) -> dict[str, float]:
+        """Objective weights now: the energy weight scaled by the curriculum's energy factor."""
+        weights = dict(self.weights)
+        weights["energy"] = weights.get("energy", 0.0) * self.curriculum["energy_factor"]
+        return weights
+
     def sample_start_states(self, batch: int) -> np.ndarray:
         """Policy start states: ``reset_share`` of fresh reset states, the rest from the buffer at
         least ``min_steps_to_terminal`` (default: the horizon) steps before their segment's end."""
@@ -291,12 +303,12 @@ class Trainer:
         c = self.config["policy"]
         B, n = int(c["batch"]), int(c["minibatches"])
         klw = kl_weight(self.iteration, float(c["kl"]["start"]), float(c["kl"]["end"]), int(c["kl"]["ramp_iterations"]))
-        weights = dict(self.weights)
-        weights["energy"] = weights.get("energy", 0.0) * self.curriculum["energy_factor"]
+        weights = self.current_weights()
         sums: dict[str, float] = {}
-        self.world_model.requires_grad_(False)
-        if self.value is not None:
-            self.value.value.requires_grad_(False)
+        frozen = [self.world_model] + ([self.value.value] if self.value is not None else []) + (
+            [self.critic.critic] if self.critic is not None else [])
+        for net in frozen:
+            net.requires_grad_(False)
         try:
             for _ in range(n):
                 start = torch.from_numpy(self.sample_start_states(B)).to(self.device, torch.float32)
@@ -310,6 +322,9 @@ class Trainer:
                     risk, step_risk, end_risk = self.value.penalty(traj.sim_state)
                     loss = loss + risk
                     terms["risk_step"], terms["risk_end"] = step_risk, end_risk
+                if self.critic is not None:
+                    terms["critic_end"] = self.critic.terminal_cost(traj.sim_state[-1], goal, int(c["horizon"]))
+                    loss = loss + terms["critic_end"]
                 gn = self._guarded_step(loss, self.opt_policy, self.controller.parameters(), float(c["grad_clip"]), "policy")
                 if gn is None:
                     continue
@@ -319,9 +334,8 @@ class Trainer:
                 for key, v in m.items():
                     sums[key] = sums.get(key, 0.0) + v / n
         finally:
-            self.world_model.requires_grad_(True)
-            if self.value is not None:
-                self.value.value.requires_grad_(True)
+            for net in frozen:
+                net.requires_grad_(True)
         sums["kl_weight"] = klw
         return {f"policy/{k}": v for k, v in sums.items()}
 
@@ -333,9 +347,11 @@ class Trainer:
                                           "episode_length", "speed_error", "energy", "unstable")]
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm")]
-        keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end")]
+        keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end", "critic_end")]
+        keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]
-        keys += ["curriculum/speed_max", "curriculum/energy_factor", "curriculum/falls_ema", "skipped/value"]
+        keys += ["curriculum/speed_max", "curriculum/energy_factor", "curriculum/falls_ema", "skipped/value",
+                 "skipped/critic"]
         keys += probe_keys(int(self.config["policy"]["horizon"])) + ["time/probe"]
         return keys
 
@@ -352,6 +368,8 @@ class Trainer:
         metrics.update(self.train_world_model())
         if self.value is not None:
             metrics.update(self.value.update(self.buffer, self.rng, self._guarded_step))
+        if self.critic is not None:
+            metrics.update(self.critic.update(self.buffer, self.rng, self.current_weights(), self._guarded_step))
         metrics.update(self.update_curriculum(metrics.get("collect/falls_per_1k_steps", math.nan)))
         t2 = time.perf_counter()
         if self.iteration >= int(self.config["policy"]["start_iteration"]):
@@ -361,7 +379,7 @@ class Trainer:
         self.elapsed_s += t3 - t0
         metrics.update({"iteration": self.iteration, "env_steps": self.env_steps, "buffer": len(self.buffer),
                         "skipped/world_model": self.skipped["world_model"], "skipped/policy": self.skipped["policy"],
-                        "skipped/value": self.skipped["value"],
+                        "skipped/value": self.skipped["value"], "skipped/critic": self.skipped["critic"],
                         "time/collect": t1 - t0, "time/world_model": t2 - t1, "time/policy": t3 - t2,
                         "time/total": t3 - t0})
         return {k: float(metrics.get(k, math.nan)) for k in self.metric_keys()}
@@ -402,6 +420,7 @@ class Trainer:
             "curriculum": dict(self.curriculum),
             "best_probe_score": self.best_probe_score,
             "value": None if self.value is None else self.value.state_dict(),
+            "critic": None if self.critic is None else self.critic.state_dict(),
             "world_model": {k: v.detach().cpu().clone() for k, v in self.world_model.state_dict().items()},
             "opt_world_model": self.opt_wm.state_dict(),
             "opt_policy": self.opt_policy.state_dict(),
@@ -450,6 +469,8 @@ class Trainer:
                 raise ValueError(f"cannot resume from {path} with value.enabled: the checkpoint has no fall-risk value "
                                  f"(a value relearned from a refilled buffer threw earlier runs back; set value.enabled=false)")
             self.value.load_state_dict(tr["value"])
+        if self.critic is not None and tr.get("critic") is not None:
+            self.critic.load_state_dict(tr["critic"])  # else it starts fresh: it is cheap to relearn
         rng = tr["rng"]
         self.rng.bit_generator.state = rng["numpy"]
         self.collector.rng.bit_generator.state = rng["collector"]

@@ -187,3 +187,64 @@ def test_rest_pose_centre_of_mass_over_the_middle_of_the_feet(name):
     frac = (com - lo) / (hi - lo)
     env.close()
     assert ((frac >= 0.25) & (frac <= 0.75)).all(), f"{name}: COM at {frac} of the support (x, y)"
+
+
+def test_objective_critic_learns_the_cost_to_go_and_trains_end_to_end():
+    from latent_controller.critic import CriticLearner
+
+    col = VectorEnvCollector.from_id("FreeMusco/Humanoid-v0", num_envs=4, seed=1, action_noise=0.0)
+    layout = col.get_attr("layout")
+    rng = np.random.default_rng(0)
+    res = col.collect(lambda obs, prior: rng.uniform(0.0, 0.4, (len(obs), 72)).astype(np.float32), 1200)
+    col.close()
+    buf = ReplayBuffer(5000, layout.sim_state_dim, 72, layout.goal_dim)
+    for seg in res.segments:
+        buf.add_segment(seg.states, seg.actions, seg.energy, seg.goals, fell=seg.fell)
+    cfg = load_config(None)
+    weights = {k: v["weight"] for k, v in cfg["objective"]["terms"].items()}
+    cc = cfg["critic"] | {"hidden": 64, "layers": 2, "batch": 128, "minibatches": 1, "tau": 0.05}
+    learner = CriticLearner(layout, cc, weights, 0.95, 0.9, 10.0, torch.device("cpu"))
+    i = buf.window_starts(1)
+    learner.observe(torch.from_numpy(buf.sim_state[i]), torch.from_numpy(buf.goal[i]))
+
+    def step(loss, opt, params, clip, stage):
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        return 0.0
+
+    torch.manual_seed(0)
+    for _ in range(300):
+        m = learner.update(buf, rng, weights, step)
+    assert m["critic/mean"] > 0 and math.isfinite(m["critic/loss"])
+    # costs grow as the character falls: states near a fall have a higher cost to go than fresh ones
+    k, fell_seg = buf.steps_to_end(), buf.fell[buf.segment_ends()]
+    near = np.flatnonzero(buf.linked & fell_seg & (k <= 3))
+    start = np.flatnonzero(buf.linked & fell_seg & (k >= 25))
+    with torch.no_grad():
+        q = lambda idx: learner.q(torch.from_numpy(buf.sim_state[idx]), torch.from_numpy(buf.goal[idx])).mean().item()  # noqa: E731
+        assert q(near) > q(start), (q(near), q(start))
+
+    t = Trainer(load_config("configs/latent/humanoid.yaml", TINY | {"critic.enabled": True, "critic.hidden": 16,
+                                                                     "critic.batch": 16, "critic.minibatches": 1,
+                                                                     "critic.nstep": 2}))
+    try:
+        t.train_iteration()
+        out = t.train_iteration()
+    finally:
+        t.close()
+    assert math.isfinite(out["critic/loss"]) and math.isfinite(out["policy/term_critic_end"])
+
+
+@pytest.mark.parametrize("capacity", [5000, 300])
+def test_windows_upto_stop_at_the_segment_end(capacity):
+    rng = np.random.default_rng(2)
+    buf = ReplayBuffer(capacity, 4, 1, 1)
+    _fill(buf, rng, 200)
+    w = buf.sample_windows_upto(2000, 8, rng)
+    s, L = w["sim_state"], w["length"]
+    assert (s[:, :, 0] == s[:1, :, 0]).all(), "window crosses a segment"
+    np.testing.assert_array_equal(L, np.minimum(s[0, :, 2] - s[0, :, 1], 8))
+    np.testing.assert_array_equal(s[-1, :, 1], s[0, :, 1] + L)  # the last state is the window's end
+    np.testing.assert_array_equal(w["fell"], (s[-1, :, 1] == s[-1, :, 2]) & s[-1, :, 3].astype(bool))
+    assert w["fell"].any() and (L < 8).any() and (L == 8).any()

@@ -111,3 +111,22 @@ def test_unknown_form_or_weight_raises():
         ob.locomotion_objective(traj, torch.zeros(1, layout.goal_dim), {}, {"vel": "mean"}, 1.0, layout=layout, target_height=1)
     with pytest.raises(ValueError, match="unknown weight"):
         ob.locomotion_objective(traj, torch.zeros(1, layout.goal_dim), {"speed": 1.0}, {}, 1.0, layout=layout, target_height=1)
+
+
+def test_unreduced_objective_is_the_per_sample_version():
+    from freemusco_envs.observation import StateLayout
+
+    layout = StateLayout(n_bodies=3, n_muscles=2)
+    g = torch.Generator().manual_seed(0)
+    s = torch.randn(5, 4, layout.sim_state_dim, generator=g)
+    traj = ob.Trajectory(s, torch.rand(5, 4, generator=g), torch.rand(5, 4, 2, generator=g))
+    goal = torch.randn(4, layout.goal_dim, generator=g)
+    weights = {t: 1.0 for t in ob.TERMS} | {"action_l2": 0.1, "action_l1": 0.2}
+    forms = {"vel": "averaged", "up": "averaged"}
+    total, terms = ob.locomotion_objective(traj, goal, weights, forms, 0.9, layout=layout, target_height=0.5)
+    per, per_terms = ob.locomotion_objective(traj, goal, weights, forms, 0.9, layout=layout, target_height=0.5,
+                                             reduce=False)
+    assert per.shape == (4,)
+    assert per.mean().item() == pytest.approx(total.item(), rel=1e-5)
+    for k in terms:
+        assert per_terms[k].mean().item() == pytest.approx(terms[k].item(), rel=1e-5)

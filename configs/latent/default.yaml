@@ -90,6 +90,18 @@ value:                       # fall-risk value V(s) ~ gamma^(steps to a fall), f
   weight_step: 2.0           # weight of the mean risk over the policy rollout ...
   weight_end: 2.0            # ... and of the risk at its last state
 
+critic:                      # objective critic Q(s, g) ~ discounted per-step cost to go (SHAC-style),
+  enabled: false             # fitted on real n-step windows; adds gamma^T Q(s_T, g) / T to the objective
+  hidden: 256
+  layers: 3
+  lr: !!float 1e-3
+  nstep: 8
+  batch: 256
+  minibatches: 4
+  tau: 0.01
+  grad_clip: 1.0
+  weight: 1.0
+
 curriculum:                  # balance first: speed goals widen, energy weight ramps in, while it stays up
   enabled: true
   speed_start: 0.5           # max speed goal (m/s) at the start (collection and policy rollouts)
