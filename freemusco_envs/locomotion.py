@@ -38,7 +38,7 @@ state or a MuJoCo warning; ``info["unstable"]``). Truncated by the registered Ti
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import gymnasium as gym
 import mujoco
@@ -197,9 +197,20 @@ class LocomotionEnv(gym.Env):
         self._next_resample = self._steps + int(self.np_random.integers(lo, hi + 1))
 
     # ------------------------------------------------------------------ gym API
+    def _goal_option(self, options: dict[str, Any]) -> Goal | None:
+        """The validated ``options["goal"]`` of a reset (None when absent or None)."""
+        values = options.get("goal")
+        if values is None:
+            return None
+        if not isinstance(values, Mapping):
+            raise ValueError(f"options['goal'] must be a mapping of goal keys, got {type(values).__name__}")
+        return self.goal_ranges_obj.make(values, self.rest_pose)
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
         options = options or {}
+        # validate before anything changes: a rejected goal leaves the env as it was
+        user_goal = self._goal_option(options)
+        super().reset(seed=seed)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         qpos = self._rest_qpos.copy()
@@ -217,8 +228,9 @@ class LocomotionEnv(gym.Env):
         self._steps = 0
         self._low_steps = 0
         self._warnings = int(d.warning.number.sum())
-        if options.get("goal") is not None:
-            self.set_goal(**options["goal"])
+        if user_goal is not None:
+            self._apply_goal(user_goal)
+            self._user_goal = True
         elif self._user_goal and "goal" not in options:
             self._apply_goal(self.goal)  # a user goal outlives resets; options={"goal": None} frees it
         else:

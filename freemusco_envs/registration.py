@@ -12,6 +12,13 @@ from freemusco_envs.config import config_dir, load_yaml
 
 TASKS = ("Navigate", "Ribbon")
 
+# Gymnasium's PassiveEnvChecker marks its first-reset check done *before* calling reset; when that
+# reset raises (our envs reject an out-of-range goal or target there) its bookkeeping stays empty
+# and the first step after the next, valid reset fails with "TypeError: cannot unpack non-iterable
+# NoneType object" (Gymnasium 1.4). So the ids go without it; the tests run Gymnasium's full
+# check_env on the envs instead. ``gymnasium.make(id, disable_env_checker=False)`` adds it back.
+_DISABLE_ENV_CHECKER = True
+
 
 def env_id(character: str, task: str = "") -> str:
     """``FreeMusco/<Character><Task>-v0`` for a character name such as ``chimanoid``."""
@@ -28,13 +35,15 @@ def register_envs() -> None:
     registered = set(gym.registry)
     if "FreeMusco/Locomotion-v0" not in registered:
         gym.register("FreeMusco/Locomotion-v0", entry_point="freemusco_envs.locomotion:LocomotionEnv",
-                     max_episode_steps=defaults["max_episode_steps"])
+                     max_episode_steps=defaults["max_episode_steps"], disable_env_checker=_DISABLE_ENV_CHECKER)
     for name in character_names():
         eid = env_id(name)
         if eid not in registered:
             gym.register(eid, entry_point="freemusco_envs.locomotion:LocomotionEnv",
-                         kwargs={"character": name}, max_episode_steps=defaults["max_episode_steps"])
+                         kwargs={"character": name}, max_episode_steps=defaults["max_episode_steps"],
+                         disable_env_checker=_DISABLE_ENV_CHECKER)
         for task in TASKS:
             tid = env_id(name, task)
             if tid not in registered:
-                gym.register(tid, entry_point=f"tasks.{task.lower()}:{task}Env", kwargs={"character": name})
+                gym.register(tid, entry_point=f"tasks.{task.lower()}:{task}Env", kwargs={"character": name},
+                             disable_env_checker=_DISABLE_ENV_CHECKER)
