@@ -297,7 +297,13 @@ class LocomotionEnv(gym.Env):
     # ------------------------------------------------------------------ pieces
     def _init_fast_path(self) -> None:
         """Index arrays and views of ``self.data`` that step() reuses (the arrays of an MjData
-        never move, so the views stay valid)."""
+        never move, so the views stay valid). Everything set here is left out of a pickle and
+        made again on unpickling (see ``__getstate__``)."""
+        before = set(vars(self))
+        self._make_fast_path()
+        self._fast_path_attrs = tuple(sorted(set(vars(self)) - before))
+
+    def _make_fast_path(self) -> None:
         m, d = self.model, self.data
         nb = self.layout.n_bodies
         self._features = SingleStateFeatures(self.layout, m, d)
@@ -375,6 +381,19 @@ class LocomotionEnv(gym.Env):
             "sim_state": sim.copy(),
             "goal_vector": np.asarray(goal_in_force).copy(),
         }
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        # MjModel and MjData pickle whole (every field, the solver warm start included), but the
+        # fast path's memoryviews cannot, and its numpy views would come back as copies cut off
+        # from the new MjData: leave them out and make them again for the unpickled data.
+        state = {k: v for k, v in vars(self).items() if k not in self._fast_path_attrs}
+        state["_renderer"] = None  # a GL context does not travel; render() makes a new one
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        vars(self).update(state)
+        self._init_fast_path()
 
     # ------------------------------------------------------------------ rendering
     def render(self):
