@@ -275,6 +275,12 @@ class LocomotionEnv(gym.Env):
             # keep the last finite state as the observation; the episode ends here
             obs = self._observation()
             return obs, 0.0, True, False, self._info(self._sim_state, float("nan"), False, True, goal_in_force)
+        # mj_step leaves xpos, xmat, cvel and subtree_com where the last substep began, 2 ms behind
+        # qpos, qvel and act: recompute the ones the features read (the next mj_step computes them
+        # again anyway, so the physics is unchanged)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
 
         energy = self.energy_model.rate_mean(ctrl, self._act_buf, self._len_buf, self._vel_buf)
         self._sim_state = sim = self._features.read()
@@ -352,7 +358,8 @@ class LocomotionEnv(gym.Env):
         return {k: w * v for (k, w), v in zip(self._reward_items, raw)}
 
     def contacts(self) -> dict[str, bool]:
-        """End-effector name -> touching the floor now."""
+        """End-effector name -> touching the floor now (after a step: in the last substep's
+        collision pass, 2 ms before the state; detecting them again would take mj_collision)."""
         d = self.data
         if not d.ncon:
             return dict.fromkeys(self.effector_names, False)

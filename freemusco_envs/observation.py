@@ -55,8 +55,9 @@ class StateLayout:
 
 
 def read_sim_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """World-frame state of all bodies after ``mj_step`` (uses ``data.cvel``; call mj_forward
-    or mj_step first so that it is current)."""
+    """World-frame state of all bodies from ``data.xpos``, ``xmat``, ``cvel`` and ``subtree_com``.
+    These are current after mj_forward (or mj_kinematics + mj_comPos + mj_comVel); after a bare
+    mj_step they lag qpos and qvel by that step."""
     xpos = data.xpos[1:]
     # cvel is (angular, linear) at the subtree centre of mass of each body's root; move the
     # linear part to the body origin: v(p) = v(c) + w x (p - c).
