@@ -255,13 +255,14 @@ class LocomotionEnv(gym.Env):
         np.maximum(a, self._zero_action, out=ctrl)  # = clip(a, 0, 1): a is finite
         np.minimum(ctrl, self._one_action, out=ctrl)
         goal_in_force = self.goal_vector
-        # physics substeps; the energy model gets act, length and velocity after each one
-        # (memoryview slice assignments: plain memcpy into the rows of the sample buffers)
+        # physics substeps; the energy model gets each substep's activation, length and velocity:
+        # the values its muscle force came from (act before mj_step integrates it; length and
+        # velocity as mj_step computed them). Memoryview slice assignments: plain memcpy.
         mj_step = mujoco.mj_step
         act, length, velocity = self._mv_samples
         for act_row, len_row, vel_row in self._sample_rows:
-            mj_step(m, d)
             act_row[:] = act
+            mj_step(m, d)
             len_row[:] = length
             vel_row[:] = velocity
         self._steps += 1

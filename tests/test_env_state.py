@@ -1,5 +1,8 @@
-"""The state an env step records is one instant: the observation and ``info["sim_state"]`` are
-what a fresh ``mj_forward`` on the step's final qpos, qvel and act gives."""
+"""What an env step records is consistent: the observation and ``info["sim_state"]`` are what a
+fresh ``mj_forward`` on the step's final qpos, qvel and act gives, and the energy model sees each
+substep's muscle state as MuJoCo used it."""
+
+import copy
 
 import gymnasium as gym
 import mujoco
@@ -7,6 +10,7 @@ import numpy as np
 import pytest
 
 import freemusco_envs  # noqa: F401  (registers the ids)
+from freemusco_envs.energy import passive_fiber_force
 from freemusco_envs.observation import read_sim_state
 
 CHARACTERS = ["humanoid", "chimanoid", "ostrich"]
@@ -27,4 +31,34 @@ def test_observation_equals_fresh_forward(character):
         sim = read_sim_state(m, fresh)
         np.testing.assert_array_equal(info["sim_state"], sim)
         np.testing.assert_array_equal(obs, env._features.observation(sim, env.goal_vector))
+    env.close()
+
+
+@pytest.mark.parametrize("character", CHARACTERS)
+def test_energy_samples_are_the_substeps_muscle_state(character):
+    """The energy model sees, per substep, the activation, length and velocity that made that
+    substep's muscle force (MuJoCo's actuator_force), and info["energy"] is their mean rate."""
+    env = gym.make(f"FreeMusco/{character.capitalize()}-v0").unwrapped
+    env.reset(seed=5)
+    m, em = env.model, env.energy_model
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        env.step(rng.uniform(0, 1, env.n_muscles).astype(np.float32))
+    for _ in range(5):
+        a = rng.uniform(0, 1, env.n_muscles).astype(np.float32)
+        d = copy.copy(env.data)  # replay the step by hand on a copy
+        d.ctrl[:] = np.clip(a, 0, 1)
+        rows = []
+        for _ in range(env.frame_skip):
+            act = d.act[em.act_ids].copy()
+            mujoco.mj_step(m, d)
+            length, vel = d.actuator_length[em.actuator_ids], d.actuator_velocity[em.actuator_ids]
+            lnorm, _ = em.fiber_state(length, vel)
+            tension = em.active_force(act, length, vel) + passive_fiber_force(lnorm, em.fmax, em.lmax)
+            np.testing.assert_allclose(-d.actuator_force[em.actuator_ids], tension, rtol=1e-9, atol=1e-9)
+            rows.append((act, length.copy(), vel.copy()))
+        acts, lengths, vels = (np.array(x) for x in zip(*rows))
+        _, _, _, _, info = env.step(a)
+        np.testing.assert_array_equal(env.data.qpos, d.qpos)  # the replay is the same physics
+        assert info["energy"] == pytest.approx(em.rate_mean(d.ctrl[em.actuator_ids], acts, lengths, vels), rel=1e-12)
     env.close()
