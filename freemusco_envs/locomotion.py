@@ -37,6 +37,7 @@ state or a MuJoCo warning; ``info["unstable"]``). Truncated by the registered Ti
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Mapping
 
@@ -74,6 +75,8 @@ class LocomotionEnv(gym.Env):
         self.frame_skip = int(cfg["frame_skip"])
         if self.frame_skip < 1:
             raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
+        if cfg["kernels"] not in ("numba", "numpy"):
+            raise ValueError(f"kernels must be 'numba' or 'numpy', got {cfg['kernels']!r}")
         self.model = build_model(self.spec_character, timestep=float(cfg["timestep"]),
                                  integrator=str(cfg["integrator"]))
         self.data = mujoco.MjData(self.model)
@@ -283,7 +286,7 @@ class LocomotionEnv(gym.Env):
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
 
-        energy = self.energy_model.rate_mean(ctrl, self._act_buf, self._len_buf, self._vel_buf)
+        energy = self._step_energy()  # rate_mean of ctrl and the sample buffers
         self._sim_state = sim = self._features.read()
         root = sim[self._root_idx].tolist()  # height, R00, R10, R02, R12, R22, vx, vy
         pz, r00, r10, _, _, _, vx, vy = root
@@ -313,7 +316,14 @@ class LocomotionEnv(gym.Env):
     def _make_fast_path(self) -> None:
         m, d = self.model, self.data
         nb = self.layout.n_bodies
-        self._features = SingleStateFeatures(self.layout, m, d)
+        samples = (d.ctrl, self._act_buf, self._len_buf, self._vel_buf)
+        kernels = self._kernels()
+        if kernels is None:
+            self._features = SingleStateFeatures(self.layout, m, d)
+            self._step_energy = functools.partial(self.energy_model.rate_mean, *samples)
+        else:
+            self._features = kernels.FeatureKernels(self.layout, m, d)
+            self._step_energy = kernels.EnergyKernel(self.energy_model).bind(*samples)
         self._action_shape = (self.n_muscles,)
         self._d_ctrl = d.ctrl
         self._d_qpos, self._d_qvel = d.qpos, d.qvel
@@ -331,6 +341,17 @@ class LocomotionEnv(gym.Env):
         self._reward_items = tuple((f"reward_{k}", -self.reward_weights[k]) for k in REWARD_TERMS)
         self._fall_patience = self.config["fall_patience"]
         self._effectors = tuple(zip(self.effector_names, self._effector_geoms.tolist()))
+
+    def _kernels(self):
+        """The compiled kernels module, or None for the pure-numpy path (config ``kernels``)."""
+        if self.config["kernels"] == "numpy":
+            return None
+        try:
+            from freemusco_envs import kernels  # numba: imported only by an env that uses it
+        except ImportError as err:
+            gym.logger.warn(f"kernels: numba is not available ({err}); using the numpy path")
+            return None
+        return kernels
 
     def _observation(self) -> np.ndarray:
         return self._features.observation(self._sim_state, self.goal_vector)

@@ -30,7 +30,8 @@ def test_observation_equals_fresh_forward(character):
         mujoco.mj_forward(m, fresh)
         sim = read_sim_state(m, fresh)
         np.testing.assert_array_equal(info["sim_state"], sim)
-        np.testing.assert_array_equal(obs, env._features.observation(sim, env.goal_vector))
+        ref = env._features.observation(sim, env.goal_vector)  # the numpy path (float32)
+        np.testing.assert_allclose(obs, ref, rtol=1e-6, atol=1e-7)
     env.close()
 
 

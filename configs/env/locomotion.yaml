@@ -6,6 +6,7 @@ default:
   integrator: Euler          # MuJoCo integrator for build_model: Euler (semi-implicit, joint damping
                              # implicit; ~1.2-1.4x faster mj_step), implicitfast, implicit or RK4
   max_episode_steps: 1000    # TimeLimit for the registered ids (30 s)
+  kernels: numba             # energy model + state features per step: numba (compiled) or numpy
   reset_noise_scale: 0.02    # joint-angle noise at reset (rad)
   random_initial_heading: true
   fall_height_fraction: 0.55 # fallen when root height < fraction * nominal root height ...
