@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
+from types import ModuleType
 from typing import Any, Mapping
 
 import gymnasium as gym
@@ -342,7 +343,7 @@ class LocomotionEnv(gym.Env):
         self._fall_patience = self.config["fall_patience"]
         self._effectors = tuple(zip(self.effector_names, self._effector_geoms.tolist()))
 
-    def _kernels(self):
+    def _kernels(self) -> ModuleType | None:
         """The compiled kernels module, or None for the pure-numpy path (config ``kernels``)."""
         if self.config["kernels"] == "numpy":
             return None
