@@ -4,10 +4,11 @@ control step and the state features.
 At this size (15 substeps x 46-72 muscles, 12-13 bodies) one control step's numpy code is some
 forty small array operations, each paying numpy's per-call overhead; one loop per job is several
 times faster. The pure-numpy code stays the reference and the fallback
-(``MuscleEnergyModel.rate_mean``, ``observation.SingleStateFeatures``): every kernel here does the
-same arithmetic, and ``tests/test_kernels.py`` keeps the two paths equal. The env picks the path
-with its ``kernels`` config key. ``cache=True`` keeps the compiled code on disk, so only the
-first process after an install compiles (about two seconds).
+(``MuscleEnergyModel.rate_mean``, ``observation.SingleStateFeatures``): the kernels compute the
+same formulas (the recruitment heat in an equivalent sin/cos form, see ``_recruitment``), and
+``tests/test_kernels.py`` keeps the two paths equal. The env picks the path with its ``kernels``
+config key. ``cache=True`` keeps the compiled code on disk: the first process after an install
+compiles (~1.5 s), later ones load it (~0.3 s, once per process).
 """
 
 from __future__ import annotations
