@@ -37,8 +37,10 @@ state or a MuJoCo warning; ``info["unstable"]``). Truncated by the registered Ti
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from types import ModuleType
+from typing import Any, Mapping
 
 import gymnasium as gym
 import mujoco
@@ -74,6 +76,8 @@ class LocomotionEnv(gym.Env):
         self.frame_skip = int(cfg["frame_skip"])
         if self.frame_skip < 1:
             raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
+        if cfg["kernels"] not in ("numba", "numpy"):
+            raise ValueError(f"kernels must be 'numba' or 'numpy', got {cfg['kernels']!r}")
         self.model = build_model(self.spec_character, timestep=float(cfg["timestep"]),
                                  integrator=str(cfg["integrator"]))
         self.data = mujoco.MjData(self.model)
@@ -197,9 +201,20 @@ class LocomotionEnv(gym.Env):
         self._next_resample = self._steps + int(self.np_random.integers(lo, hi + 1))
 
     # ------------------------------------------------------------------ gym API
+    def _goal_option(self, options: dict[str, Any]) -> Goal | None:
+        """The validated ``options["goal"]`` of a reset (None when absent or None)."""
+        values = options.get("goal")
+        if values is None:
+            return None
+        if not isinstance(values, Mapping):
+            raise ValueError(f"options['goal'] must be a mapping of goal keys, got {type(values).__name__}")
+        return self.goal_ranges_obj.make(values, self.rest_pose)
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
         options = options or {}
+        # validate before anything changes: a rejected goal leaves the env as it was
+        user_goal = self._goal_option(options)
+        super().reset(seed=seed)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         qpos = self._rest_qpos.copy()
@@ -217,8 +232,9 @@ class LocomotionEnv(gym.Env):
         self._steps = 0
         self._low_steps = 0
         self._warnings = int(d.warning.number.sum())
-        if options.get("goal") is not None:
-            self.set_goal(**options["goal"])
+        if user_goal is not None:
+            self._apply_goal(user_goal)
+            self._user_goal = True
         elif self._user_goal and "goal" not in options:
             self._apply_goal(self.goal)  # a user goal outlives resets; options={"goal": None} frees it
         else:
@@ -243,13 +259,14 @@ class LocomotionEnv(gym.Env):
         np.maximum(a, self._zero_action, out=ctrl)  # = clip(a, 0, 1): a is finite
         np.minimum(ctrl, self._one_action, out=ctrl)
         goal_in_force = self.goal_vector
-        # physics substeps; the energy model gets act, length and velocity after each one
-        # (memoryview slice assignments: plain memcpy into the rows of the sample buffers)
+        # physics substeps; the energy model gets each substep's activation, length and velocity:
+        # the values its muscle force came from (act before mj_step integrates it; length and
+        # velocity as mj_step computed them). Memoryview slice assignments: plain memcpy.
         mj_step = mujoco.mj_step
         act, length, velocity = self._mv_samples
         for act_row, len_row, vel_row in self._sample_rows:
-            mj_step(m, d)
             act_row[:] = act
+            mj_step(m, d)
             len_row[:] = length
             vel_row[:] = velocity
         self._steps += 1
@@ -263,8 +280,14 @@ class LocomotionEnv(gym.Env):
             # keep the last finite state as the observation; the episode ends here
             obs = self._observation()
             return obs, 0.0, True, False, self._info(self._sim_state, float("nan"), False, True, goal_in_force)
+        # mj_step leaves xpos, xmat, cvel and subtree_com where the last substep began, 2 ms behind
+        # qpos, qvel and act: recompute the ones the features read (the next mj_step computes them
+        # again anyway, so the physics is unchanged)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
 
-        energy = self.energy_model.rate_mean(ctrl, self._act_buf, self._len_buf, self._vel_buf)
+        energy = self._step_energy()  # rate_mean of ctrl and the sample buffers
         self._sim_state = sim = self._features.read()
         root = sim[self._root_idx].tolist()  # height, R00, R10, R02, R12, R22, vx, vy
         pz, r00, r10, _, _, _, vx, vy = root
@@ -285,10 +308,23 @@ class LocomotionEnv(gym.Env):
     # ------------------------------------------------------------------ pieces
     def _init_fast_path(self) -> None:
         """Index arrays and views of ``self.data`` that step() reuses (the arrays of an MjData
-        never move, so the views stay valid)."""
+        never move, so the views stay valid). Everything set here is left out of a pickle and
+        made again on unpickling (see ``__getstate__``)."""
+        before = set(vars(self))
+        self._make_fast_path()
+        self._fast_path_attrs = tuple(sorted(set(vars(self)) - before))
+
+    def _make_fast_path(self) -> None:
         m, d = self.model, self.data
         nb = self.layout.n_bodies
-        self._features = SingleStateFeatures(self.layout, m, d)
+        samples = (d.ctrl, self._act_buf, self._len_buf, self._vel_buf)
+        kernels = self._kernels()
+        if kernels is None:
+            self._features = SingleStateFeatures(self.layout, m, d)
+            self._step_energy = functools.partial(self.energy_model.rate_mean, *samples)
+        else:
+            self._features = kernels.FeatureKernels(self.layout, m, d)
+            self._step_energy = kernels.EnergyKernel(self.energy_model).bind(*samples)
         self._action_shape = (self.n_muscles,)
         self._d_ctrl = d.ctrl
         self._d_qpos, self._d_qvel = d.qpos, d.qvel
@@ -306,6 +342,17 @@ class LocomotionEnv(gym.Env):
         self._reward_items = tuple((f"reward_{k}", -self.reward_weights[k]) for k in REWARD_TERMS)
         self._fall_patience = self.config["fall_patience"]
         self._effectors = tuple(zip(self.effector_names, self._effector_geoms.tolist()))
+
+    def _kernels(self) -> ModuleType | None:
+        """The compiled kernels module, or None for the pure-numpy path (config ``kernels``)."""
+        if self.config["kernels"] == "numpy":
+            return None
+        try:
+            from freemusco_envs import kernels  # numba: imported only by an env that uses it
+        except ImportError as err:
+            gym.logger.warn(f"kernels: numba is not available ({err}); using the numpy path")
+            return None
+        return kernels
 
     def _observation(self) -> np.ndarray:
         return self._features.observation(self._sim_state, self.goal_vector)
@@ -334,7 +381,8 @@ class LocomotionEnv(gym.Env):
         return {k: w * v for (k, w), v in zip(self._reward_items, raw)}
 
     def contacts(self) -> dict[str, bool]:
-        """End-effector name -> touching the floor now."""
+        """End-effector name -> touching the floor now (after a step: in the last substep's
+        collision pass, 2 ms before the state; detecting them again would take mj_collision)."""
         d = self.data
         if not d.ncon:
             return dict.fromkeys(self.effector_names, False)
@@ -363,6 +411,19 @@ class LocomotionEnv(gym.Env):
             "sim_state": sim.copy(),
             "goal_vector": np.asarray(goal_in_force).copy(),
         }
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        # MjModel and MjData pickle whole (every field, the solver warm start included), but the
+        # fast path's memoryviews cannot, and its numpy views would come back as copies cut off
+        # from the new MjData: leave them out and make them again for the unpickled data.
+        state = {k: v for k, v in vars(self).items() if k not in self._fast_path_attrs}
+        state["_renderer"] = None  # a GL context does not travel; render() makes a new one
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        vars(self).update(state)
+        self._init_fast_path()
 
     # ------------------------------------------------------------------ rendering
     def render(self):
