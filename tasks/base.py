@@ -89,6 +89,9 @@ class LatentTaskEnv(gym.Env):
         self._state = np.zeros(self.state_dim, np.float32)
 
     # ------------------------------------------------------------------ subclass hooks
+    def _check_options(self, options: Mapping[str, Any]) -> None:
+        """Raise ``ValueError`` for bad reset options *before* anything is reset."""
+
     def _task_reset(self, options: Mapping[str, Any]) -> dict[str, Any]:
         raise NotImplementedError
 
@@ -118,8 +121,9 @@ class LatentTaskEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
         options = dict(options or {})
+        self._check_options(options)  # a rejected option leaves the episode as it was
+        super().reset(seed=seed)
         loco_seed = None if seed is None else int(np.random.SeedSequence(seed).generate_state(1)[0])
         self._state, info = self.latent_env.reset(seed=loco_seed)
         self._read_root(info["sim_state"])

@@ -89,13 +89,17 @@ class NavigateEnv(LatentTaskEnv):
         return True
 
     # ------------------------------------------------------------------ hooks
-    def _task_reset(self, options: Mapping[str, Any]) -> dict[str, Any]:
+    def _check_options(self, options: Mapping[str, Any]) -> None:
         targets = options.get("targets")
         if targets is not None:
             arr = np.asarray(targets, dtype=np.float64)
             if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0 or not np.isfinite(arr).all():
                 raise ValueError(f"options['targets'] must be a non-empty list of finite [x, y] pairs, got shape {arr.shape}")
-            self._queue = [t.copy() for t in arr]
+
+    def _task_reset(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        targets = options.get("targets")
+        if targets is not None:
+            self._queue = [t.copy() for t in np.asarray(targets, dtype=np.float64)]
         else:
             self._queue = None
         self.reached = 0

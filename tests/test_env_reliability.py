@@ -146,4 +146,9 @@ def test_rejected_task_targets(tmp_path):
     for _ in range(10):
         obs, _, _, _, _ = e.step(np.zeros(e.action_space.shape, np.float32))
         assert np.isfinite(obs).all()
+    # rejected mid-episode: the episode goes on from where it was, not from a half-done reset
+    before = e.unwrapped.root_xy.copy(), e.unwrapped.steps
+    with pytest.raises(ValueError, match="targets"):
+        e.reset(options={"targets": [[1.0, 2.0, 3.0]]})
+    assert np.array_equal(e.unwrapped.root_xy, before[0]) and e.unwrapped.steps == before[1]
     e.close()
