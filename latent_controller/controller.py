@@ -50,6 +50,7 @@ NETWORK_DEFAULTS: dict[str, Any] = {
     "goal_min_std": 0.1,
     "latent_eps": 1e-6,
     "initial_excitation": None,
+    "unit_prior": False,
 }
 
 
@@ -99,6 +100,7 @@ class _NumpyInference:
             return [(f(m.weight).T.copy(), f(m.bias)) for m in net if isinstance(m, nn.Linear)]
 
         self.prior = seq(ctrl.prior.net)
+        self.unit_prior = ctrl.prior.unit
         self.post = seq(ctrl.posterior.net)
         self.gate = seq(ctrl.decoder.gate)
         self.experts = [(f(l.weight), f(l.bias), l.n_experts, l.out_dim) for l in [*ctrl.decoder.layers, ctrl.decoder.out]]
@@ -117,7 +119,10 @@ class _NumpyInference:
     def encode(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = self.norm_state(obs[:, : self.sd])
         g = np.clip((obs[:, self.sd :] - self.g_mean) / self.g_std, -self.g_clip, self.g_clip)
-        z = self._mlp(s, self.prior) + self._mlp(np.concatenate([s, g], 1), self.post)
+        mu = self._mlp(s, self.prior)
+        if self.unit_prior:
+            mu = mu / np.maximum(np.linalg.norm(mu, axis=1, keepdims=True), self.eps)
+        z = mu + self._mlp(np.concatenate([s, g], 1), self.post)
         z = z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), self.eps)
         return s, z
 
@@ -161,7 +166,7 @@ class LatentController(nn.Module):
         self.latent_eps = float(cfg["latent_eps"])
         self.state_norm = RunningNorm(sd, min_std=cfg["min_std"])
         self.goal_norm = RunningNorm(gd, min_std=cfg["goal_min_std"])
-        self.prior = Prior(sd, ld, h, int(cfg["prior_layers"]))
+        self.prior = Prior(sd, ld, h, int(cfg["prior_layers"]), unit=bool(cfg["unit_prior"]), eps=self.latent_eps)
         self.posterior = Posterior(sd, gd, ld, h, int(cfg["posterior_layers"]))
         self.decoder = MoEDecoder(sd, ld, ad, h, int(cfg["decoder_layers"]), int(cfg["experts"]),
                                   int(cfg["gate_hidden"]), int(cfg["gate_layers"]), cfg["initial_excitation"])

@@ -85,14 +85,19 @@ def mlp(in_dim: int, hidden: int, layers: int, out_dim: int, layer_norm: bool = 
 
 
 class Prior(nn.Module):
-    """Prior ``p(z|s)``: normalised state features -> mean of the latent."""
+    """Prior ``p(z|s)``: normalised state features -> mean of the latent. With ``unit`` the mean
+    lies on the unit sphere, so the posterior offset and the sampling noise (sigma) keep their
+    meaning; a free mean grew to norm ~44 in training, which made both irrelevant."""
 
-    def __init__(self, state_dim: int, latent_dim: int, hidden: int, layers: int) -> None:
+    def __init__(self, state_dim: int, latent_dim: int, hidden: int, layers: int, unit: bool = False,
+                 eps: float = 1e-6) -> None:
         super().__init__()
         self.net = mlp(state_dim, hidden, layers, latent_dim)
+        self.unit, self.eps = bool(unit), float(eps)
 
     def forward(self, state_n: torch.Tensor) -> torch.Tensor:
-        return self.net(state_n)
+        mu = self.net(state_n)
+        return normalize_latent(mu, self.eps) if self.unit else mu
 
 
 class Posterior(nn.Module):

@@ -328,8 +328,13 @@ class Trainer:
                 gn = self._guarded_step(loss, self.opt_policy, self.controller.parameters(), float(c["grad_clip"]), "policy")
                 if gn is None:
                     continue
+                with torch.no_grad():
+                    sn, gn_ = self.controller.normalize_inputs(sf.state_features(start, self.layout),
+                                                               sf.goal_features(start, goal, self.layout))
+                    prior_norm = float(self.controller.prior(sn).norm(dim=-1).mean())
+                    offset_norm = float(self.controller.posterior(sn, gn_).norm(dim=-1).mean())
                 m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach()),
-                     "grad_norm": gn}
+                     "grad_norm": gn, "prior_norm": prior_norm, "offset_norm": offset_norm}
                 m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
                 for key, v in m.items():
                     sums[key] = sums.get(key, 0.0) + v / n
@@ -346,7 +351,7 @@ class Trainer:
         keys += [f"collect/{k}" for k in ("transitions", "episodes", "fall_rate", "falls_per_1k_steps",
                                           "episode_length", "speed_error", "energy", "unstable")]
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
-        keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm")]
+        keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm")]
         keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end", "critic_end")]
         keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]

@@ -51,9 +51,14 @@ def test_shapes_ranges_and_properties():
         c.act(obs[:, :-1])
 
 
-def test_numpy_fast_path_equals_torch_path():
+@pytest.mark.parametrize("unit_prior", [False, True])
+def test_numpy_fast_path_equals_torch_path(unit_prior):
     limit_threads(1)
-    c = _ctrl()
+    c = _ctrl(unit_prior=unit_prior)
+    if unit_prior:
+        with torch.no_grad():
+            mu = c.prior(c.state_norm(torch.randn(7, c.state_dim)))
+        np.testing.assert_allclose(mu.norm(dim=-1).numpy(), 1.0, rtol=1e-5)
     obs = np.random.default_rng(1).normal(size=(3, c.state_dim + c.goal_dim)).astype(np.float32)
 
     def both():
