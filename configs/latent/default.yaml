@@ -129,7 +129,9 @@ collection:
   steps_per_iteration: 1024  # new transitions per iteration
   num_envs: 8                # envs stepped together (one process when num_workers = 1)
   num_workers: 1             # > 1: AsyncVectorEnv with this many env processes
-  action_noise: 0.05         # std of N(0, s) added to the excitations
+  action_noise: 0.02         # std of N(0, s) added to the excitations. Published: 0.05; at this
+                             # policy's mean excitation (~0.15) clipped 0.05-noise added tone that kept the
+                             # character up in collection but not in deterministic use (training log 4b)
   prior_prob: 0.4            # per episode / goal: prior instead of posterior
   warmup_steps: 4096         # transitions collected before the first update (iteration 0)
 
