@@ -54,6 +54,10 @@ class Collector(Protocol):
 
     def collect(self, policy_fn: PolicyFn, n_steps: int) -> CollectResult: ...
 
+    def get_attr(self, name: str) -> Any: ...
+
+    def set_env_attr(self, name: str, value: Any) -> None: ...
+
     def close(self) -> None: ...
 
 
@@ -208,6 +212,10 @@ class VectorEnvCollector:
     def get_attr(self, name: str) -> Any:
         """Attribute of the first env (works for sync and async vector envs)."""
         return self.envs.get_attr(name)[0]
+
+    def set_env_attr(self, name: str, value: Any) -> None:
+        """Set an attribute of every env (e.g. the curriculum's ``goal_sampler``)."""
+        self.envs.set_attr(name, [value] * self.num_envs)
 
     def close(self) -> None:
         self.envs.close()

@@ -153,7 +153,7 @@ class Trainer:
         hi_now = min(hi, max(lo, self.curriculum["speed_max"]))
         sampler = self.collector.get_attr("goal_sampler")
         new = dataclasses.replace(sampler, ranges=dataclasses.replace(sampler.ranges, speed=(lo, hi_now)))
-        self.collector.envs.set_attr("goal_sampler", new)
+        self.collector.set_env_attr("goal_sampler", new)
 
     def update_curriculum(self, falls_per_1k: float) -> dict[str, float]:
         """Widen speed goals and ramp the energy weight in while the collected fall rate (an EMA of
