@@ -125,12 +125,12 @@ def test_fall_risk_value_learns_from_real_falls():
 @pytest.fixture(scope="module")
 def trainer():
     t = Trainer(load_config("configs/latent/humanoid.yaml", TINY))
+    t.train_iteration()  # a filled buffer (recorded goal postures, start states)
     yield t
     t.close()
 
 
 def test_policy_batches_mix_reset_states_and_feasible_buffer_states(trainer):
-    trainer.train_iteration()
     B = 40
     starts = trainer.sample_start_states(B)
     assert starts.shape == (B, trainer.layout.sim_state_dim)
