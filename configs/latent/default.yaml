@@ -28,7 +28,8 @@ networks:                    # prior, posterior, decoder
   min_std: 0.01              # floor of the running std used to normalise state features
   goal_min_std: 0.1          # same for goal features (recorded goal postures barely vary)
   latent_eps: !!float 1e-6   # norm clamp before projecting z onto the unit sphere
-  unit_prior: false          # prior mean on the unit sphere (keeps sigma and the posterior offset meaningful)
+  unit_prior: true           # prior mean on the unit sphere: a free one grew to norm 44, which silenced the
+                             # posterior (the goal) and sigma (training log 4c/4d)
   initial_excitation: 0.05   # output bias at init (null: sigmoid(0) = 0.5). 0.5 everywhere co-contracts,
                              # and the stronger extensors tip the untrained body backward in 0.2 s
 
