@@ -49,8 +49,35 @@ class CollectResult:
     stats: dict[str, float] = field(default_factory=dict)
 
 
+def merge_results(results: Sequence[CollectResult]) -> CollectResult:
+    """One result from several collectors' (e.g. one per Ray worker): segments concatenated, counts
+    summed, rates and means re-weighted by the episodes or transitions they were taken over."""
+    n = sum(r.n_transitions for r in results)
+    episodes = sum(r.stats.get("episodes", 0.0) for r in results)
+    falls = sum(r.stats["fall_rate"] * r.stats["episodes"] for r in results if r.stats.get("episodes", 0.0) > 0)
+
+    def mean(key: str, weight: str) -> float:
+        pairs = [(r.stats[key], r.stats[weight]) for r in results if r.stats.get(weight, 0.0) > 0]
+        total = sum(w for _, w in pairs)
+        return sum(v * w for v, w in pairs) / total if total > 0 else float("nan")
+
+    stats = {
+        "transitions": float(n),
+        "episodes": float(episodes),
+        "fall_rate": falls / episodes if episodes else float("nan"),
+        "falls_per_1k_steps": 1000.0 * falls / max(n, 1),
+        "episode_length": mean("episode_length", "episodes"),
+        "speed_error": mean("speed_error", "transitions"),
+        "energy": mean("energy", "transitions"),
+        "unstable": float(sum(r.stats.get("unstable", 0.0) for r in results)),
+    }
+    return CollectResult([seg for r in results for seg in r.segments], n, stats)
+
+
 class Collector(Protocol):
     """Anything that runs a policy in simulation and returns trajectory segments."""
+
+    rng: np.random.Generator  # its state is saved in training checkpoints
 
     def collect(self, policy_fn: PolicyFn, n_steps: int) -> CollectResult: ...
 

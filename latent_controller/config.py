@@ -97,6 +97,13 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise ConfigError(f"world_model.activation must be 'analytic' or 'learned', got '{cfg['world_model']['activation']}'")
     if cfg["device"] not in ("cpu", "cuda") and not str(cfg["device"]).startswith("cuda:"):
         raise ConfigError(f"device must be cpu or cuda, got '{cfg['device']}'")
+    col = cfg["collection"]
+    if col["collector"] not in ("local", "ray"):
+        raise ConfigError(f"collection.collector must be 'local' or 'ray', got {col['collector']!r}")
+    if col["ray_address"] is not None and not isinstance(col["ray_address"], str):
+        raise ConfigError(f"collection.ray_address must be null, 'auto' or 'host:port', got {col['ray_address']!r}")
+    if not isinstance(col["overlap"], bool):
+        raise ConfigError(f"collection.overlap must be true or false, got {col['overlap']!r}")
     positive = ["world_model.rollout", "world_model.batch", "policy.horizon", "policy.batch",
                 "collection.steps_per_iteration", "collection.num_envs", "collection.num_workers", "buffer.capacity"]
     for key in positive:

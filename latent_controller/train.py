@@ -2,6 +2,7 @@
 
     python -m latent_controller.train --config configs/latent/humanoid.yaml --out runs/humanoid \
         [--iterations N] [--hours H] [--resume] [--seed S] [--device cpu|cuda] [--num-workers W] \
+        [--collector local|ray] [--ray-address auto|HOST:PORT] \
         [--set policy.lr=1e-4 --set networks.hidden=128 ...]
 
 Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-every-minutes`` and
@@ -40,7 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "latent_controller.resumable) into OUT; its own config unless --config is given")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--device", default=None, help="cpu | cuda")
-    p.add_argument("--num-workers", type=int, default=None, help="env worker processes (1 = in-process)")
+    p.add_argument("--num-workers", type=int, default=None,
+                   help="env worker processes (local; 1 = in-process) or Ray actors (--collector ray)")
+    p.add_argument("--collector", choices=("local", "ray"), default=None, help="collection.collector")
+    p.add_argument("--ray-address", default=None, help="collection.ray_address: auto | HOST:PORT (default: local Ray)")
     p.add_argument("--save-every-minutes", type=float, default=None)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
@@ -122,6 +126,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         overrides["device"] = args.device
     if args.num_workers is not None:
         overrides["collection.num_workers"] = args.num_workers
+    if args.collector is not None:
+        overrides["collection.collector"] = args.collector
+    if args.ray_address is not None:
+        overrides["collection.ray_address"] = args.ray_address
     if args.save_every_minutes is not None:
         overrides["logging.save_every_minutes"] = args.save_every_minutes
     if args.resume and args.resume_from:

@@ -36,7 +36,7 @@ import torch
 import freemusco_envs  # noqa: F401  (registers the env ids)
 from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
-from latent_controller.collector import VectorEnvCollector
+from latent_controller.collector_factory import make_collector
 from latent_controller.controller import LatentController, env_metadata
 from latent_controller.critic import CriticLearner
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
@@ -118,12 +118,7 @@ class Trainer:
         )
         self.buffer = ReplayBuffer(int(cfg["buffer"]["capacity"]), self.layout.sim_state_dim,
                                    self.meta["action_dim"], self.layout.goal_dim)
-        col = cfg["collection"]
-        self.collector = VectorEnvCollector.from_id(
-            env_cfg["id"], num_envs=int(col["num_envs"]), num_workers=int(col["num_workers"]),
-            env_kwargs=env_cfg["kwargs"], seed=seed, action_noise=float(col["action_noise"]),
-            prior_prob=float(col["prior_prob"]),
-        )
+        self.collector = make_collector(cfg, self.controller)  # local vector envs or Ray actors
         obj = cfg["objective"]
         self.weights = {k: float(v["weight"]) for k, v in obj["terms"].items()}
         self.weights.update(action_l2=float(obj["action_l2"]), action_l1=float(obj["action_l1"]))
@@ -349,7 +344,8 @@ class Trainer:
         """Every metric an iteration reports (missing ones are NaN), in a fixed order."""
         keys = ["iteration", "env_steps", "buffer", "skipped/world_model", "skipped/policy", "time/collect", "time/world_model", "time/policy", "time/total"]
         keys += [f"collect/{k}" for k in ("transitions", "episodes", "fall_rate", "falls_per_1k_steps",
-                                          "episode_length", "speed_error", "energy", "unstable")]
+                                          "episode_length", "speed_error", "energy", "unstable",
+                                          "policy_lag", "worker_restarts")]  # the last two: Ray only
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm")]
         keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end", "critic_end")]

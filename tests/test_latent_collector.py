@@ -73,3 +73,17 @@ def test_exploration_noise_and_prior_choice():
     assert 0.03 < acts.std() < 0.07 and (acts >= 0).all() and (acts <= 1).all()
     assert 0.25 < np.mean(fractions) < 0.55
     col.close()
+
+
+def test_merge_results_reweights_rates_and_means():
+    from latent_controller.collector import CollectResult, merge_results
+
+    a = CollectResult(["a1", "a2"], 10, {"transitions": 10.0, "episodes": 2.0, "fall_rate": 0.5, "episode_length": 4.0,
+                                        "speed_error": 1.0, "energy": 2.0, "unstable": 1.0})
+    b = CollectResult(["b1"], 30, {"transitions": 30.0, "episodes": 0.0, "fall_rate": float("nan"),  # no episode ended
+                                   "episode_length": float("nan"), "speed_error": 2.0, "energy": 4.0, "unstable": 0.0})
+    m = merge_results([a, b])
+    assert m.segments == ["a1", "a2", "b1"] and m.n_transitions == 40
+    assert m.stats == pytest.approx({"transitions": 40.0, "episodes": 2.0, "fall_rate": 0.5, "falls_per_1k_steps": 25.0,
+                                     "episode_length": 4.0, "speed_error": 1.75, "energy": 3.5, "unstable": 1.0})
+    assert np.isnan(merge_results([b]).stats["fall_rate"])

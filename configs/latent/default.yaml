@@ -127,8 +127,13 @@ goals:                       # goals of the policy rollouts (relative to each st
 
 collection:
   steps_per_iteration: 1024  # new transitions per iteration
-  num_envs: 8                # envs stepped together (one process when num_workers = 1)
-  num_workers: 1             # > 1: AsyncVectorEnv with this many env processes
+  collector: local           # local: this machine's vector envs | ray: num_workers Ray actors
+                             # (pip install -e .[ray]; README "Scale-out on Ray")
+  num_envs: 8                # envs stepped together (one process when num_workers = 1; per actor with ray)
+  num_workers: 1             # local: > 1 is an AsyncVectorEnv with this many env processes | ray: actors
+  ray_address: null          # ray: null = RAY_ADDRESS if set, else a new local Ray | auto | host:port
+  overlap: false             # ray: collect the next iteration during the updates (one iteration of
+                             # policy lag, logged as collect/policy_lag)
   action_noise: 0.02         # std of N(0, s) added to the excitations. Published: 0.05; at this
                              # policy's mean excitation (~0.15) clipped 0.05-noise added tone that kept the
                              # character up in collection but not in deterministic use (training log 4b)
