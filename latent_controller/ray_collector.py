@@ -133,13 +133,13 @@ class RayCollector:
         if not isinstance(num_workers, int) or num_workers < 1:
             raise ValueError(f"num_workers must be a positive integer, got {num_workers!r}")
         self._owns_ray = not ray.is_initialized()
+        new_local = self._owns_ray and address is None and not os.environ.get("RAY_ADDRESS")
         if self._owns_ray:
-            local = address is None and not os.environ.get("RAY_ADDRESS")
-            ray.init(address=address, include_dashboard=False if local else None)
+            ray.init(address=address, include_dashboard=False if new_local else None)
         cpus = ray.cluster_resources().get("CPU", 0.0)
         if cpus < num_workers:
             msg = f"num_workers={num_workers} Ray actors need one CPU each; this Ray cluster has {cpus:g}"
-            if self._owns_ray and address is None and not os.environ.get("RAY_ADDRESS"):
+            if new_local:  # nothing will add CPUs: the actors would wait forever
                 self.close()
                 raise ValueError(msg + " (lower --num-workers or join a cluster with --ray-address)")
             warnings.warn(msg + ": the others wait until the cluster grows", stacklevel=2)

@@ -274,3 +274,7 @@ def test_train_cli_with_the_ray_collector(tmp_path):
     assert all(r["collect/transitions"] >= 48 for r in rows)
     assert Path(out / "latest.pt").exists()
     assert ray.is_initialized()  # the fixture's Ray: the collector did not shut it down
+    summary = run_tiny(out, "--iterations", "3", "--resume", "--collector", "ray", "--num-workers", "1")
+    assert summary["iteration"] == 3
+    last = json.loads(open(out / "metrics.jsonl").read().splitlines()[-1])
+    assert last["collect/policy_lag"] == 0.0  # a fresh collector has nothing prefetched
