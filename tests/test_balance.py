@@ -83,28 +83,35 @@ def test_collector_marks_segments_that_end_in_a_fall():
     assert not any(s.fell for s in res.segments[-2:])
 
 
-def test_fall_risk_value_learns_from_real_falls():
-    col = VectorEnvCollector.from_id("FreeMusco/Humanoid-v0", num_envs=4, seed=0, action_noise=0.0)
+def _real_falls(seed: int, hi: float) -> tuple[ReplayBuffer, object]:
+    """1200 humanoid transitions under random weak excitations (every episode falls)."""
+    col = VectorEnvCollector.from_id("FreeMusco/Humanoid-v0", num_envs=4, seed=seed, action_noise=0.0)
     layout = col.get_attr("layout")
     rng = np.random.default_rng(0)
-    res = col.collect(lambda obs, prior: rng.uniform(0.0, 0.3, (len(obs), 72)).astype(np.float32), 1200)
+    res = col.collect(lambda obs, prior: rng.uniform(0.0, hi, (len(obs), 72)).astype(np.float32), 1200)
     col.close()
     buf = ReplayBuffer(5000, layout.sim_state_dim, 72, layout.goal_dim)
     for seg in res.segments:
         buf.add_segment(seg.states, seg.actions, seg.energy, seg.goals, fell=seg.fell)
+    return buf, layout
+
+
+def _plain_step(loss, opt, params, clip, stage):
+    opt.zero_grad()
+    loss.backward()
+    opt.step()
+    return 0.0
+
+
+def test_fall_risk_value_learns_from_real_falls():
+    buf, layout = _real_falls(seed=0, hi=0.3)
+    rng = np.random.default_rng(0)
     cfg = load_config(None)["value"] | {"hidden": 64, "layers": 2, "batch": 128, "minibatches": 1}
     learner = FallRiskLearner(layout, cfg, torch.device("cpu"))
     learner.observe(torch.from_numpy(buf.sim_state[buf.window_starts(1)]))
-
-    def step(loss, opt, params, clip, stage):
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        return 0.0
-
     torch.manual_seed(0)
     for _ in range(300):
-        m = learner.update(buf, rng, step)
+        m = learner.update(buf, rng, _plain_step)
     assert math.isfinite(m["value/loss"])
     k = buf.steps_to_end()
     fell_seg = buf.fell[buf.segment_ends()]
@@ -192,30 +199,17 @@ def test_rest_pose_centre_of_mass_over_the_middle_of_the_feet(name):
 def test_objective_critic_learns_the_cost_to_go_and_trains_end_to_end():
     from latent_controller.critic import CriticLearner
 
-    col = VectorEnvCollector.from_id("FreeMusco/Humanoid-v0", num_envs=4, seed=1, action_noise=0.0)
-    layout = col.get_attr("layout")
+    buf, layout = _real_falls(seed=1, hi=0.4)
     rng = np.random.default_rng(0)
-    res = col.collect(lambda obs, prior: rng.uniform(0.0, 0.4, (len(obs), 72)).astype(np.float32), 1200)
-    col.close()
-    buf = ReplayBuffer(5000, layout.sim_state_dim, 72, layout.goal_dim)
-    for seg in res.segments:
-        buf.add_segment(seg.states, seg.actions, seg.energy, seg.goals, fell=seg.fell)
     cfg = load_config(None)
     weights = {k: v["weight"] for k, v in cfg["objective"]["terms"].items()}
     cc = cfg["critic"] | {"hidden": 64, "layers": 2, "batch": 128, "minibatches": 1, "tau": 0.05}
     learner = CriticLearner(layout, cc, weights, 0.95, 0.9, 10.0, torch.device("cpu"))
     i = buf.window_starts(1)
     learner.observe(torch.from_numpy(buf.sim_state[i]), torch.from_numpy(buf.goal[i]))
-
-    def step(loss, opt, params, clip, stage):
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        return 0.0
-
     torch.manual_seed(0)
     for _ in range(300):
-        m = learner.update(buf, rng, weights, step)
+        m = learner.update(buf, rng, weights, _plain_step)
     assert m["critic/mean"] > 0 and math.isfinite(m["critic/loss"])
     # costs grow as the character falls: states near a fall have a higher cost to go than fresh ones
     k, fell_seg = buf.steps_to_end(), buf.fell[buf.segment_ends()]
