@@ -15,19 +15,9 @@ from freemusco_envs import energy as E
 from freemusco_envs import kernels as K
 from freemusco_envs.locomotion import LocomotionEnv
 from freemusco_envs.observation import SingleStateFeatures, posture, read_sim_state
+from tests.test_env_fast_path import _random_energy_model
 
 CHARACTERS = ["humanoid", "chimanoid", "ostrich"]
-
-
-def random_energy_model(rng, n, **kw):
-    lo = rng.uniform(0.1, 0.3, n)
-    lr = np.stack([lo, lo + rng.uniform(0.05, 0.3, n)], axis=1)
-    model = E.MuscleEnergyModel(
-        fmax=rng.uniform(100.0, 4000.0, n), lengthrange=lr, body_mass=72.0,
-        range_=np.stack([rng.uniform(0.6, 0.8, n), rng.uniform(1.0, 1.2, n)], axis=1),
-        lmin=rng.uniform(0.4, 0.7, n), lmax=rng.uniform(1.3, 1.8, n), vmax=rng.uniform(1.0, 10.0, n),
-        fvmax=rng.uniform(1.0, 1.6, n), slow_twitch=rng.uniform(0.0, 1.0, n), basal=1.3, **kw)
-    return model, lr
 
 
 def test_recruitment_equals_the_tangent_form():
@@ -48,7 +38,7 @@ def test_recruitment_equals_the_tangent_form():
 def test_energy_kernel_equals_numpy(options, T):
     rng = np.random.default_rng(T)
     n = 17
-    model, lr = random_energy_model(rng, n, **options)
+    model, lr = _random_energy_model(rng, n, **options)
     kernel = K.EnergyKernel(model)
     for _ in range(10):
         act = rng.uniform(-0.05, 1.05, (T, n))
@@ -69,7 +59,7 @@ def test_energy_kernel_equals_numpy(options, T):
 
 def test_bound_energy_reads_the_arrays_at_call_time():
     rng = np.random.default_rng(0)
-    model, lr = random_energy_model(rng, 5)
+    model, lr = _random_energy_model(rng, 5)
     ctrl, act = np.zeros(5), np.zeros((3, 5))
     length, vel = np.tile(lr.mean(axis=1), (3, 1)), np.zeros((3, 5))
     rate = K.EnergyKernel(model).bind(ctrl, act, length, vel)
