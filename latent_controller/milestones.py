@@ -56,6 +56,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
+    full_time = steps * env.unwrapped.dt - 1e-9  # up for every control step (333 x 0.03 s for 10 s)
     out: dict[str, Any] = {"episodes": episodes, "seconds": seconds}
     try:
         tasks = [("stand", 0.0)] + [(f"walk_{v}", v) for v in WALK_SPEEDS]
@@ -65,13 +66,13 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
                 up, err, _, _ = _episode(env, ctrl, {"speed": speed, "direction": 0.0, "facing": 0.0}, seed + i, steps, 0)
                 ups.append(up)
                 errs.append(err)
-            full = [u >= seconds - 1e-6 for u in ups]
+            full = [u >= full_time for u in ups]
             ok = [f and not math.isnan(e) and e <= 0.2 for f, e in zip(full, errs)]
             out[name] = {"time_up_mean": float(np.mean(ups)), "time_up_min": float(np.min(ups)),
                          "full": int(sum(full)), "speed_error_mean": float(np.nanmean(errs)) if not all(map(math.isnan, errs)) else None,
                          "passed": int(sum(ok)) if speed > 0 else int(sum(full))}
         ups, errs = zip(*(_switch_episode(env, ctrl, seed + i, seconds) for i in range(episodes)))
-        out["switch"] = {"time_up_mean": float(np.mean(ups)), "full": int(sum(u >= seconds - 1e-6 for u in ups)),
+        out["switch"] = {"time_up_mean": float(np.mean(ups)), "full": int(sum(u >= full_time for u in ups)),
                          "speed_error_mean": float(np.nanmean(errs)) if not all(map(math.isnan, errs)) else None}
     finally:
         env.close()

@@ -107,7 +107,8 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
                 padded[: len(states)] = np.stack(states)
                 real.append(padded)
             out[f"probe/{task}_time_up"] = float(np.mean(ups))
-            out[f"probe/{task}_full_share"] = float(np.mean([u >= seconds - 1e-6 for u in ups]))
+            # full: up for every one of the episode's control steps (steps * dt, e.g. 333 * 0.03 s)
+            out[f"probe/{task}_full_share"] = float(np.mean([u >= steps * env.unwrapped.dt - 1e-9 for u in ups]))
             finite = [e for e in errs if not math.isnan(e)]
             out[f"probe/{task}_speed_error"] = float(np.mean(finite)) if finite else math.nan
         walk_err = out["probe/walk_speed_error"]

@@ -242,3 +242,21 @@ def test_windows_upto_stop_at_the_segment_end(capacity):
     np.testing.assert_array_equal(s[-1, :, 1], s[0, :, 1] + L)  # the last state is the window's end
     np.testing.assert_array_equal(w["fell"], (s[-1, :, 1] == s[-1, :, 2]) & s[-1, :, 3].astype(bool))
     assert w["fell"].any() and (L < 8).any() and (L == 8).any()
+
+
+def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
+    """10 s at 0.03 s is 333 control steps (9.99 s): surviving all of them is a full episode."""
+    from latent_controller import milestones
+
+    monkeypatch.setattr(milestones, "_episode", lambda env, ctrl, goal, seed, steps, record: (steps * 0.03, 0.1, [], None))
+    monkeypatch.setattr(milestones, "_switch_episode", lambda env, ctrl, seed, seconds: (333 * 0.03, 0.1))
+
+    class Ctrl:
+        character = "humanoid"
+
+        def check_env(self, env):
+            pass
+
+    res = milestones.measure(Ctrl(), episodes=2, seconds=10.0)
+    assert res["stand"]["full"] == 2 and res["M1"]
+    assert res["switch"]["full"] == 2 and res["M2"]
