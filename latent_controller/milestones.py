@@ -23,32 +23,10 @@ import numpy as np
 import freemusco_envs  # noqa: F401
 from freemusco_envs.registration import env_id
 from latent_controller.controller import LatentController
-from latent_controller.probe import SETTLE_S, _episode
+from latent_controller.probe import run_episode
 
 WALK_SPEEDS = (0.5, 1.0, 1.5)
 SWITCH_AT_S, SWITCH_SPEED = 3.0, 1.2
-
-
-def _switch_episode(env: gym.Env, ctrl: LatentController, seed: int, seconds: float) -> tuple[float, float]:
-    """Stand, then walk at SWITCH_SPEED: (time up, speed error over the last 2 s of the walk)."""
-    u = env.unwrapped
-    obs, _ = env.reset(seed=seed, options={"goal": {"speed": 0.0, "direction": 0.0, "facing": 0.0}})
-    steps, switch = int(round(seconds / u.dt)), int(round(SWITCH_AT_S / u.dt))
-    speeds: list[float] = []
-    t = 0
-    for t in range(1, steps + 1):
-        if t == switch:
-            u.set_goal(speed=SWITCH_SPEED, direction=0.0, facing=0.0)
-            obs = np.concatenate([obs[: u.state_dim], u._observation()[u.state_dim:]]).astype(obs.dtype)
-        obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
-        if t > steps - int(round(SETTLE_S / u.dt)):
-            speeds.append(float(info["root_speed"]))
-        if terminated or truncated:
-            t -= int(terminated)
-            break
-    fell = t < steps
-    err = abs(float(np.mean(speeds)) - SWITCH_SPEED) if speeds and not fell else math.nan
-    return t * u.dt, err
 
 
 def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000) -> dict[str, Any]:
@@ -56,24 +34,23 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
-    full_time = steps * env.unwrapped.dt - 1e-9  # up for every control step (333 x 0.03 s for 10 s)
+    stand = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
     out: dict[str, Any] = {"episodes": episodes, "seconds": seconds}
     try:
-        tasks = [("stand", 0.0)] + [(f"walk_{v}", v) for v in WALK_SPEEDS]
-        for name, speed in tasks:
-            ups, errs = [], []
-            for i in range(episodes):
-                up, err, _, _ = _episode(env, ctrl, {"speed": speed, "direction": 0.0, "facing": 0.0}, seed + i, steps, 0)
-                ups.append(up)
-                errs.append(err)
-            full = [u >= full_time for u in ups]
+        runs: dict[str, tuple[float, Any]] = {"stand": (0.0, None)}
+        runs.update({f"walk_{v}": (v, None) for v in WALK_SPEEDS})
+        runs["switch"] = (SWITCH_SPEED, (int(round(SWITCH_AT_S / env.unwrapped.dt)), {**stand, "speed": SWITCH_SPEED}))
+        for name, (speed, switch) in runs.items():
+            start = stand if switch is not None else {**stand, "speed": speed}
+            eps = [run_episode(env, ctrl, start, seed + i, steps, switch=switch) for i in range(episodes)]
+            ups = [e.time_up for e in eps]
+            # a speed error counts only for an episode that stayed up
+            errs = [e.speed_error if e.full else math.nan for e in eps] if switch is not None else [e.speed_error for e in eps]
+            full = [e.full for e in eps]
             ok = [f and not math.isnan(e) and e <= 0.2 for f, e in zip(full, errs)]
-            out[name] = {"time_up_mean": float(np.mean(ups)), "time_up_min": float(np.min(ups)),
-                         "full": int(sum(full)), "speed_error_mean": float(np.nanmean(errs)) if not all(map(math.isnan, errs)) else None,
+            out[name] = {"time_up_mean": float(np.mean(ups)), "time_up_min": float(np.min(ups)), "full": int(sum(full)),
+                         "speed_error_mean": None if all(map(math.isnan, errs)) else float(np.nanmean(errs)),
                          "passed": int(sum(ok)) if speed > 0 else int(sum(full))}
-        ups, errs = zip(*(_switch_episode(env, ctrl, seed + i, seconds) for i in range(episodes)))
-        out["switch"] = {"time_up_mean": float(np.mean(ups)), "full": int(sum(u >= full_time for u in ups)),
-                         "speed_error_mean": float(np.nanmean(errs)) if not all(map(math.isnan, errs)) else None}
     finally:
         env.close()
     out["M1"] = out["stand"]["full"] >= math.ceil(0.9 * episodes)

@@ -12,7 +12,7 @@ that says whether the policy horizon is one the model can be trusted over.
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -38,29 +38,46 @@ def probe_keys(horizon: int) -> list[str]:
     return keys
 
 
-def _episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], seed: int, steps: int,
-             record: int) -> tuple[float, float, list[np.ndarray], np.ndarray]:
-    """One episode from reset: (time up in s, speed error after the settle, the first ``record``+1
-    sim states, the goal vector)."""
+@dataclass
+class Episode:
+    """One deterministic episode from reset: ``time_up`` (s), ``full`` (up for every control
+    step), ``speed_error`` (m/s, after the settle following the last goal change; NaN if it fell
+    before), the first ``record + 1`` sim states and the initial goal vector."""
+
+    time_up: float
+    full: bool
+    speed_error: float
+    states: list[np.ndarray]
+    goal_vector: np.ndarray
+
+
+def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], seed: int, steps: int,
+                record: int = 0, switch: tuple[int, dict[str, float]] | None = None) -> Episode:
+    """Play ``steps`` control steps of ``ctrl.act`` from reset under ``goal``; ``switch = (step,
+    goal2)`` sets ``goal2`` at that step (the controller sees it from the next observation on, one
+    control step later, as in collection)."""
     obs, info = env.reset(seed=seed, options={"goal": goal})
     goal_vec = np.array(info["goal_vector"], dtype=np.float64)
     states = [np.array(info["sim_state"], dtype=np.float64)]
     dt = env.unwrapped.dt
     settle = int(round(SETTLE_S / dt))
+    target = float(goal["speed"])
     speeds: list[float] = []
-    t = 0
+    t = up = 0
     for t in range(1, steps + 1):
+        if switch is not None and t == switch[0]:
+            env.unwrapped.set_goal(**switch[1])
+            target, settle, speeds = float(switch[1]["speed"]), t + settle, []
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
         if t <= record:
             states.append(np.array(info["sim_state"], dtype=np.float64))
         if t > settle:
             speeds.append(float(info["root_speed"]))
+        up = t - int(terminated)  # the fall step does not count as time up
         if terminated or truncated:
-            if terminated:
-                t -= 1  # the fall step does not count as time up
             break
-    err = abs(float(np.mean(speeds)) - float(goal["speed"])) if speeds else math.nan
-    return t * dt, err, states, goal_vec
+    err = abs(float(np.mean(speeds)) - target) if speeds else math.nan
+    return Episode(up * dt, up == steps, err, states, goal_vec)
 
 
 @torch.no_grad()
@@ -95,20 +112,21 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
     starts, goals, real = [], [], []
     try:
         for task, speed in (("stand", 0.0), ("walk", float(walk_speed))):
-            ups, errs = [], []
+            ups, fulls, errs = [], [], []
             for i in range(episodes):
                 goal = {"speed": speed, "direction": 0.0, "facing": 0.0}
-                up, err, states, gvec = _episode(env, ctrl, goal, seed + i, steps, T)
-                ups.append(up)
-                errs.append(err)
+                ep = run_episode(env, ctrl, goal, seed + i, steps, T)
+                ups.append(ep.time_up)
+                fulls.append(ep.full)
+                errs.append(ep.speed_error)
+                states = ep.states
                 starts.append(states[0])
-                goals.append(gvec)
+                goals.append(ep.goal_vector)
                 padded = np.full((T + 1, states[0].size), np.nan)
                 padded[: len(states)] = np.stack(states)
                 real.append(padded)
             out[f"probe/{task}_time_up"] = float(np.mean(ups))
-            # full: up for every one of the episode's control steps (steps * dt, e.g. 333 * 0.03 s)
-            out[f"probe/{task}_full_share"] = float(np.mean([u >= steps * env.unwrapped.dt - 1e-9 for u in ups]))
+            out[f"probe/{task}_full_share"] = float(np.mean(fulls))
             finite = [e for e in errs if not math.isnan(e)]
             out[f"probe/{task}_speed_error"] = float(np.mean(finite)) if finite else math.nan
         walk_err = out["probe/walk_speed_error"]

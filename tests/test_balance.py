@@ -247,16 +247,43 @@ def test_windows_upto_stop_at_the_segment_end(capacity):
 def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     """10 s at 0.03 s is 333 control steps (9.99 s): surviving all of them is a full episode."""
     from latent_controller import milestones
+    from latent_controller.probe import Episode, run_episode
 
-    monkeypatch.setattr(milestones, "_episode", lambda env, ctrl, goal, seed, steps, record: (steps * 0.03, 0.1, [], None))
-    monkeypatch.setattr(milestones, "_switch_episode", lambda env, ctrl, seed, seconds: (333 * 0.03, 0.1))
+    class Upright:  # never falls; a goal switch is recorded
+        unwrapped = None
+
+        def __init__(self):
+            self.unwrapped, self.dt, self.switched = self, 0.03, []
+
+        def reset(self, seed=None, options=None):
+            return np.zeros(3), {"goal_vector": np.zeros(2), "sim_state": np.zeros(4)}
+
+        def step(self, action):
+            return np.zeros(3), 0.0, False, False, {"sim_state": np.zeros(4), "root_speed": 1.0}
+
+        def set_goal(self, **goal):
+            self.switched.append(goal)
+
+        def close(self):
+            pass
 
     class Ctrl:
         character = "humanoid"
 
+        def act(self, obs):
+            return np.zeros(1)
+
         def check_env(self, env):
             pass
 
+    env = Upright()
+    ep = run_episode(env, Ctrl(), {"speed": 0.0}, 0, 333, switch=(100, {"speed": 1.2}))
+    assert ep.full and ep.time_up == pytest.approx(9.99) and env.switched == [{"speed": 1.2}]
+    assert ep.speed_error == pytest.approx(0.2)  # measured against the goal in force after the switch
+
+    monkeypatch.setattr(milestones, "run_episode",
+                        lambda env, ctrl, goal, seed, steps, switch=None: Episode(steps * 0.03, True, 0.1, [], None))
+    monkeypatch.setattr(milestones.gym, "make", lambda *a, **k: Upright())
     res = milestones.measure(Ctrl(), episodes=2, seconds=10.0)
     assert res["stand"]["full"] == 2 and res["M1"]
     assert res["switch"]["full"] == 2 and res["M2"]
