@@ -13,7 +13,6 @@ paying the objective.
 
 from __future__ import annotations
 
-import copy
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -26,6 +25,7 @@ from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.networks import RunningNorm, mlp
 from latent_controller.objectives import Trajectory, locomotion_objective
+from latent_controller.target_network import TargetNetwork
 
 
 class ObjectiveCritic(nn.Module):
@@ -51,9 +51,9 @@ class CriticLearner:
         self.layout, self.cfg, self.gamma = layout, dict(cfg), float(gamma)
         self.weights = {k: v for k, v in weights.items() if k not in ("action_l2", "action_l1")}
         self.target_height, self.energy_scale, self.device = target_height, energy_scale, device
-        self.critic = ObjectiveCritic(layout.state_dim, layout.goal_dim, int(cfg["hidden"]), int(cfg["layers"])).to(device)
-        self.target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.opt = torch.optim.RAdam(self.critic.parameters(), lr=float(cfg["lr"]))
+        self.nets = TargetNetwork(ObjectiveCritic(layout.state_dim, layout.goal_dim, int(cfg["hidden"]),
+                                                  int(cfg["layers"])).to(device), float(cfg["lr"]), "critic")
+        self.critic, self.target, self.opt = self.nets.net, self.nets.target, self.nets.opt
 
     def q(self, sim_state: torch.Tensor, goal: torch.Tensor, target: bool = False) -> torch.Tensor:
         """``Q(s, g)`` in objective units (discounted sum of per-step costs)."""
@@ -108,9 +108,7 @@ class CriticLearner:
                  "grad_norm": gn}
             for key, v in m.items():
                 sums[key] = sums.get(key, 0.0) + v / int(c["minibatches"])
-        with torch.no_grad():
-            for p, pt in zip(self.critic.net.parameters(), self.target.net.parameters()):
-                pt.lerp_(p, float(c["tau"]))
+        self.nets.polyak(float(c["tau"]))
         return {f"critic/{k}": v for k, v in sums.items()}
 
     def terminal_cost(self, last_state: torch.Tensor, goal: torch.Tensor, horizon: int) -> torch.Tensor:
@@ -118,9 +116,7 @@ class CriticLearner:
         return float(self.cfg["weight"]) * self.gamma ** horizon * self.q(last_state, goal).mean() / horizon
 
     def state_dict(self) -> dict[str, Any]:
-        return {"critic": self.critic.state_dict(), "target": self.target.state_dict(), "opt": self.opt.state_dict()}
+        return self.nets.state_dict()
 
     def load_state_dict(self, d: Mapping[str, Any]) -> None:
-        self.critic.load_state_dict(d["critic"])
-        self.target.load_state_dict(d["target"])
-        self.opt.load_state_dict(d["opt"])
+        self.nets.load_state_dict(d)

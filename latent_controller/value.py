@@ -12,7 +12,6 @@ rollout and at its end, which lets a short (honest) horizon see falls that happe
 
 from __future__ import annotations
 
-import copy
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -24,6 +23,7 @@ from freemusco_envs.observation import StateLayout
 from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.networks import RunningNorm, mlp
+from latent_controller.target_network import TargetNetwork
 
 
 class FallRiskValue(nn.Module):
@@ -48,9 +48,9 @@ class FallRiskLearner:
         self.layout = layout
         self.cfg = dict(cfg)
         self.gamma = float(cfg["gamma"])
-        self.value = FallRiskValue(layout.state_dim, int(cfg["hidden"]), int(cfg["layers"])).to(device)
-        self.target = copy.deepcopy(self.value).requires_grad_(False)
-        self.opt = torch.optim.RAdam(self.value.parameters(), lr=float(cfg["lr"]))
+        self.nets = TargetNetwork(FallRiskValue(layout.state_dim, int(cfg["hidden"]), int(cfg["layers"])).to(device),
+                                  float(cfg["lr"]), "value")
+        self.value, self.target, self.opt = self.nets.net, self.nets.target, self.nets.opt
         self.device = device
 
     def features(self, sim_state: np.ndarray) -> torch.Tensor:
@@ -91,10 +91,7 @@ class FallRiskLearner:
                      "fell_share": float(fell.float().mean())}
             for key, v in m.items():
                 sums[key] = sums.get(key, 0.0) + v / n
-        tau = float(c["tau"])
-        with torch.no_grad():
-            for p, pt in zip(self.value.net.parameters(), self.target.net.parameters()):
-                pt.lerp_(p, tau)
+        self.nets.polyak(float(c["tau"]))
         return {f"value/{k}": v for k, v in sums.items()}
 
     def penalty(self, states: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -106,9 +103,7 @@ class FallRiskLearner:
         return loss, step_risk, end_risk
 
     def state_dict(self) -> dict[str, Any]:
-        return {"value": self.value.state_dict(), "target": self.target.state_dict(), "opt": self.opt.state_dict()}
+        return self.nets.state_dict()
 
     def load_state_dict(self, d: Mapping[str, Any]) -> None:
-        self.value.load_state_dict(d["value"])
-        self.target.load_state_dict(d["target"])
-        self.opt.load_state_dict(d["opt"])
+        self.nets.load_state_dict(d)
