@@ -136,18 +136,18 @@ class Trainer:
         self._apply_curriculum()
 
     # ------------------------------------------------------------------ curriculum
-    def _speed_range_now(self) -> tuple[float, float]:
-        lo, hi = self.speed_range
+    def _speed_range_now(self, full: tuple[float, float] | None = None) -> tuple[float, float]:
+        """``full`` (default: the policy goals' speed range) cut at the curriculum's speed_max."""
+        lo, hi = full or self.speed_range
         return lo, min(hi, max(lo, self.curriculum["speed_max"]))
 
     def _apply_curriculum(self) -> None:
         """Give the collection envs the current speed range (their goal sampler's)."""
         if not self.config["curriculum"]["enabled"]:
             return
-        lo, hi = self.env_speed_range
-        hi_now = min(hi, max(lo, self.curriculum["speed_max"]))
         sampler = self.collector.get_attr("goal_sampler")
-        new = dataclasses.replace(sampler, ranges=dataclasses.replace(sampler.ranges, speed=(lo, hi_now)))
+        speed = self._speed_range_now(self.env_speed_range)
+        new = dataclasses.replace(sampler, ranges=dataclasses.replace(sampler.ranges, speed=speed))
         self.collector.set_env_attr("goal_sampler", new)
 
     def update_curriculum(self, falls_per_1k: float) -> dict[str, float]:
