@@ -1,6 +1,7 @@
 """FreeMusco environments: muscle-actuated characters built from morphology specs.
 
-Importing the package registers ``FreeMusco/<Character>-v0`` (locomotion) and the task ids
+Importing the package registers ``FreeMusco/<Character>-v0`` (locomotion), the torque-actuated
+twin ``FreeMusco/HumanoidTorque-v0`` (:mod:`freemusco_envs.torque`) and the task ids
 ``FreeMusco/<Character>Navigate-v0`` / ``FreeMusco/<Character>Ribbon-v0`` with Gymnasium.
 """
 

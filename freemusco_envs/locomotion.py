@@ -78,15 +78,14 @@ class LocomotionEnv(gym.Env):
             raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
         if cfg["kernels"] not in ("numba", "numpy"):
             raise ValueError(f"kernels must be 'numba' or 'numpy', got {cfg['kernels']!r}")
-        self.model = build_model(self.spec_character, timestep=float(cfg["timestep"]),
-                                 integrator=str(cfg["integrator"]))
+        self.model = self._build_model(cfg)
         self.data = mujoco.MjData(self.model)
         self.dt = self.model.opt.timestep * self.frame_skip
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
 
         m = self.model
-        self.n_muscles = m.nu
-        self.layout = StateLayout(n_bodies=m.nbody - 1, n_muscles=m.nu)
+        # the sim state carries the activation states: one per muscle (none for motors)
+        self.layout = StateLayout(n_bodies=m.nbody - 1, n_muscles=m.na)
         self.state_dim = self.layout.state_dim
         self.goal_dim = self.layout.goal_dim
         self.body_mass = float(m.body_mass.sum())
@@ -123,14 +122,9 @@ class LocomotionEnv(gym.Env):
         self._effector_geoms = np.array([m.geom(n).id for n in self.effector_names], dtype=int)
         self._floor_geom = m.geom("floor").id
 
-        self.action_space = spaces.Box(0.0, 1.0, (self.n_muscles,), np.float32)
+        self._init_actuation()
         obs_dim = self.state_dim + self.goal_dim
         self.observation_space = spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
-
-        # per-substep muscle samples for the energy model (filled in step, no allocation)
-        self._act_buf = np.zeros((self.frame_skip, self.n_muscles))
-        self._len_buf = np.zeros_like(self._act_buf)
-        self._vel_buf = np.zeros_like(self._act_buf)
         self._init_fast_path()
 
         self.render_mode = render_mode
@@ -144,6 +138,62 @@ class LocomotionEnv(gym.Env):
         self._steps = 0
         self._low_steps = 0
         self._sim_state = read_sim_state(m, self.data)
+
+    # ------------------------------------------------------------------ actuation
+    # The muscle-specific parts, overridden by the torque twin (freemusco_envs.torque): the model,
+    # the energy model, the action space and its sample buffers, the fast-path views, the action ->
+    # ctrl map and the physics substeps with their energy samples.
+    def _build_model(self, cfg: Mapping[str, Any]) -> mujoco.MjModel:
+        return build_model(self.spec_character, timestep=float(cfg["timestep"]), integrator=str(cfg["integrator"]))
+
+    def _init_actuation(self) -> None:
+        """The action space and the per-substep muscle samples of the energy model (filled in
+        step, no allocation)."""
+        self.n_muscles = self.model.nu
+        self.action_space = spaces.Box(0.0, 1.0, (self.n_muscles,), np.float32)
+        self._act_buf = np.zeros((self.frame_skip, self.n_muscles))
+        self._len_buf = np.zeros_like(self._act_buf)
+        self._vel_buf = np.zeros_like(self._act_buf)
+
+    def _make_actuation_path(self, kernels: ModuleType | None) -> None:
+        """Fast-path part of :meth:`_init_actuation`: the bound energy step and the MjData views."""
+        d = self.data
+        samples = (d.ctrl, self._act_buf, self._len_buf, self._vel_buf)
+        if kernels is None:
+            self._step_energy = functools.partial(self.energy_model.rate_mean, *samples)
+        else:
+            self._step_energy = kernels.EnergyKernel(self.energy_model).bind(*samples)
+        self._action_shape = (self.n_muscles,)
+        self._d_ctrl = d.ctrl
+        self._zero_action, self._one_action = np.zeros(self.n_muscles), np.ones(self.n_muscles)
+        self._mv_samples = tuple(memoryview(x) for x in (d.act, d.actuator_length, d.actuator_velocity))
+        self._sample_rows = [tuple(memoryview(r) for r in rows)
+                             for rows in zip(self._act_buf, self._len_buf, self._vel_buf)]
+
+    def _set_ctrl(self, action: Any) -> None:
+        """Check ``action`` (a ValueError changes nothing) and write it, clipped to [0, 1], to ctrl."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._action_shape:
+            raise ValueError(f"action must have shape ({self.n_muscles},), got {a.shape}")
+        if not a.dot(self._zero_action) == 0.0:  # NaN iff some entry is NaN/inf (0·inf = NaN)
+            bad = np.flatnonzero(~np.isfinite(a))
+            raise ValueError(f"action contains NaN/inf at muscle index {bad.tolist()[:5]} ({self.model.actuator(int(bad[0])).name})")
+        ctrl = self._d_ctrl
+        np.maximum(a, self._zero_action, out=ctrl)  # = clip(a, 0, 1): a is finite
+        np.minimum(ctrl, self._one_action, out=ctrl)
+
+    def _substeps(self) -> None:
+        """``frame_skip`` physics steps; the energy model gets each substep's activation, length
+        and velocity: the values its muscle force came from (act before mj_step integrates it;
+        length and velocity as mj_step computed them). Memoryview slice assignments: plain memcpy."""
+        m, d = self.model, self.data
+        mj_step = mujoco.mj_step
+        act, length, velocity = self._mv_samples
+        for act_row, len_row, vel_row in self._sample_rows:
+            act_row[:] = act
+            mj_step(m, d)
+            len_row[:] = length
+            vel_row[:] = velocity
 
     def _make_energy_model(self, em: dict[str, Any]) -> MuscleEnergyModel:
         # Muscle mass m = rho*F*L_opt/sigma needs a physiological optimal fibre length. MuJoCo's own
@@ -248,27 +298,10 @@ class LocomotionEnv(gym.Env):
         return obs, info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self._action_shape:
-            raise ValueError(f"action must have shape ({self.n_muscles},), got {a.shape}")
-        if not a.dot(self._zero_action) == 0.0:  # NaN iff some entry is NaN/inf (0·inf = NaN)
-            bad = np.flatnonzero(~np.isfinite(a))
-            raise ValueError(f"action contains NaN/inf at muscle index {bad.tolist()[:5]} ({self.model.actuator(int(bad[0])).name})")
+        self._set_ctrl(action)
         m, d = self.model, self.data
-        ctrl = self._d_ctrl
-        np.maximum(a, self._zero_action, out=ctrl)  # = clip(a, 0, 1): a is finite
-        np.minimum(ctrl, self._one_action, out=ctrl)
         goal_in_force = self.goal_vector
-        # physics substeps; the energy model gets each substep's activation, length and velocity:
-        # the values its muscle force came from (act before mj_step integrates it; length and
-        # velocity as mj_step computed them). Memoryview slice assignments: plain memcpy.
-        mj_step = mujoco.mj_step
-        act, length, velocity = self._mv_samples
-        for act_row, len_row, vel_row in self._sample_rows:
-            act_row[:] = act
-            mj_step(m, d)
-            len_row[:] = length
-            vel_row[:] = velocity
+        self._substeps()  # physics, and the energy model's samples
         self._steps += 1
 
         warnings = sum(self._d_warnings.tolist())
@@ -317,23 +350,15 @@ class LocomotionEnv(gym.Env):
     def _make_fast_path(self) -> None:
         m, d = self.model, self.data
         nb = self.layout.n_bodies
-        samples = (d.ctrl, self._act_buf, self._len_buf, self._vel_buf)
         kernels = self._kernels()
         if kernels is None:
             self._features = SingleStateFeatures(self.layout, m, d)
-            self._step_energy = functools.partial(self.energy_model.rate_mean, *samples)
         else:
             self._features = kernels.FeatureKernels(self.layout, m, d)
-            self._step_energy = kernels.EnergyKernel(self.energy_model).bind(*samples)
-        self._action_shape = (self.n_muscles,)
-        self._d_ctrl = d.ctrl
+        self._make_actuation_path(kernels)
         self._d_qpos, self._d_qvel = d.qpos, d.qvel
         self._d_warnings = d.warning.number
-        self._zero_action, self._one_action = np.zeros(self.n_muscles), np.ones(self.n_muscles)
         self._zero_qpos, self._zero_qvel = np.zeros(m.nq), np.zeros(m.nv)
-        self._mv_samples = tuple(memoryview(x) for x in (d.act, d.actuator_length, d.actuator_velocity))
-        self._sample_rows = [tuple(memoryview(r) for r in rows)
-                             for rows in zip(self._act_buf, self._len_buf, self._vel_buf)]
         # sim_state indices of root quantities: height, rotation entries R[i, j], linear velocity
         R = [[3 * nb + 3 * i + j for j in range(3)] for i in range(3)]
         vx, vy = 12 * nb, 12 * nb + 1

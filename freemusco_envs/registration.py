@@ -11,6 +11,9 @@ import gymnasium as gym
 from freemusco_envs.config import config_dir, load_yaml
 
 TASKS = ("Navigate", "Ribbon")
+# characters with a torque-actuated twin, FreeMusco/<Character>Torque-v0 (freemusco_envs.torque);
+# kwarg torque_scale (default 1: the muscle-derived limits)
+TORQUE_CHARACTERS = ("humanoid",)
 
 # Gymnasium's PassiveEnvChecker marks its first-reset check done *before* calling reset; when that
 # reset raises (our envs reject an out-of-range goal or target there) its bookkeeping stays empty
@@ -30,7 +33,8 @@ def character_names() -> list[str]:
 
 
 def register_envs() -> None:
-    """Register the locomotion env of every character spec found (a new YAML gets an id too)."""
+    """Register the locomotion env of every character spec found (a new YAML gets an id too), the
+    torque twins of ``TORQUE_CHARACTERS`` and the tasks."""
     defaults = load_yaml(config_dir() / "env" / "locomotion.yaml")["default"]
     registered = set(gym.registry)
     if "FreeMusco/Locomotion-v0" not in registered:
@@ -42,6 +46,11 @@ def register_envs() -> None:
             gym.register(eid, entry_point="freemusco_envs.locomotion:LocomotionEnv",
                          kwargs={"character": name}, max_episode_steps=defaults["max_episode_steps"],
                          disable_env_checker=_DISABLE_ENV_CHECKER)
+        tid = env_id(name, "Torque")
+        if name in TORQUE_CHARACTERS and tid not in registered:
+            gym.register(tid, entry_point="freemusco_envs.torque:TorqueLocomotionEnv",
+                         kwargs={"character": name, "torque_scale": 1.0},
+                         max_episode_steps=defaults["max_episode_steps"], disable_env_checker=_DISABLE_ENV_CHECKER)
         for task in TASKS:
             tid = env_id(name, task)
             if tid not in registered:

@@ -2,9 +2,17 @@
 
 Numpy API (inference, no grad, float32 out; single ``(D,)`` or batched ``(B, D)`` inputs):
 
-* ``encode(obs) -> z`` unit-norm latent, deterministic (``mu_prior + delta_mu``);
+* ``encode(obs) -> z`` unit-norm latent ``normalize(mu_prior + delta_mu + latent_noise * eps)``;
 * ``decode(state, z) -> excitations`` (``state`` = the observation's state features);
 * ``act(obs) -> excitations`` = ``decode(state, encode(obs))``.
+
+The latent the controller runs with (``latent_noise``, documented choice): ``0`` runs the *mean*
+latent ``normalize(mu_prior + delta_mu)``; ``> 0`` runs a *sampled* one, with ``eps ~ N(0, I)``
+drawn from the controller's own seeded generator (:meth:`set_latent_noise`). Training sets it to
+the latent its policy rollouts optimise (``networks.sigma`` when ``policy.sample_latent``, as the
+FreeMusco release and ControlVAE run their controllers) and the checkpoint keeps it, so probes,
+evaluation and tasks run the latent that was trained; checkpoints written before this was recorded
+load with ``0`` (the mean latent they were probed with).
 
 Single observations and batches of up to ``numpy_max_batch`` run on a numpy copy of the weights
 (torch's per-op overhead dominates there) when numpy's OpenBLAS uses one thread: call
@@ -31,6 +39,7 @@ import torch
 from torch import nn
 
 from freemusco_envs.observation import StateLayout
+from latent_controller.file_checks import BadFileError, about_file, read_torch_file
 from latent_controller.threads import blas_threads
 from latent_controller.networks import MoEDecoder, Posterior, Prior, RunningNorm, kl_divergence, normalize_latent
 
@@ -116,13 +125,15 @@ class _NumpyInference:
     def norm_state(self, s: np.ndarray) -> np.ndarray:
         return np.clip((s - self.s_mean) / self.s_std, -self.s_clip, self.s_clip)
 
-    def encode(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def encode(self, obs: np.ndarray, noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         s = self.norm_state(obs[:, : self.sd])
         g = np.clip((obs[:, self.sd :] - self.g_mean) / self.g_std, -self.g_clip, self.g_clip)
         mu = self._mlp(s, self.prior)
         if self.unit_prior:
             mu = mu / np.maximum(np.linalg.norm(mu, axis=1, keepdims=True), self.eps)
         z = mu + self._mlp(np.concatenate([s, g], 1), self.post)
+        if noise is not None:
+            z = z + noise
         z = z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), self.eps)
         return s, z
 
@@ -171,6 +182,8 @@ class LatentController(nn.Module):
         self.decoder = MoEDecoder(sd, ld, ad, h, int(cfg["decoder_layers"]), int(cfg["experts"]),
                                   int(cfg["gate_hidden"]), int(cfg["gate_layers"]), cfg["initial_excitation"])
         self.bf16 = False  # bfloat16 autocast of the MLPs in policy_step (training only)
+        self.latent_noise = 0.0  # std of the run-time latent noise (0: the mean latent); see the module doc
+        self._latent_rng = np.random.default_rng()
         self.numpy_max_batch = 4  # numpy inference path for CPU batches up to this size (faster below ~8)
         self._np: _NumpyInference | None = None
         self._np_key: tuple[int, ...] | None = None
@@ -205,10 +218,37 @@ class LatentController(nn.Module):
         full = "networks" in config
         meta = env_metadata(env)
         meta["env_id"] = getattr(getattr(env.unwrapped, "spec", None), "id", None)
-        return cls(meta, config["networks"] if full else config, config if full else None)
+        ctrl = cls(meta, config["networks"] if full else config, config if full else None)
+        if full and config.get("policy", {}).get("sample_latent"):
+            ctrl.set_latent_noise(ctrl.sigma)  # run the latent the policy rollouts optimise
+        return ctrl
+
+    def set_latent_noise(self, noise: float | None = None, seed: int | None = None) -> None:
+        """Choose the run-time latent: ``noise`` 0 = the mean latent, > 0 = sampled with that std
+        (``None`` keeps the current choice); ``seed`` reseeds the noise generator."""
+        if noise is not None:
+            n = float(noise)
+            if not np.isfinite(n) or n < 0:
+                raise ValueError(f"latent_noise must be a finite number >= 0, got {noise!r}")
+            self.latent_noise = n
+        if seed is not None:
+            self._latent_rng = np.random.default_rng(seed)
+
+    def _noise(self, batch: int) -> np.ndarray | None:
+        if self.latent_noise <= 0:
+            return None
+        return (self.latent_noise * self._latent_rng.standard_normal((batch, self.latent_dim))).astype(np.float32)
 
     def check_env(self, env: Any) -> None:
-        """Raise ``ValueError`` naming the first mismatch between this controller and ``env``."""
+        """Raise ``ValueError`` naming the first mismatch between this controller and ``env``; for a
+        controller read from a file (:meth:`load`) a ``BadFileError`` that also names the file."""
+        source = getattr(self, "source", None)  # set by load(): the file a user handed over
+        if source is None:
+            return self._check_env(env)
+        with about_file(source, "controller checkpoint"):
+            return self._check_env(env)
+
+    def _check_env(self, env: Any) -> None:
         other = env_metadata(env)
         me = self.meta
         if other["character"] != me["character"]:
@@ -229,14 +269,18 @@ class LatentController(nn.Module):
         s = self.state_norm(state_f)
         return s, (None if goal_f is None else self.goal_norm(goal_f))
 
-    def policy_step(self, state_f: torch.Tensor, goal_f: torch.Tensor, sample: bool = True):
-        """Differentiable posterior + decoder step: returns ``(action, kl per sample)``."""
+    def policy_step(self, state_f: torch.Tensor, goal_f: torch.Tensor, sample: bool = True,
+                    noise: torch.Tensor | None = None):
+        """Differentiable posterior + decoder step: returns ``(action, kl per sample)``. ``sample``
+        adds ``sigma * eps``; ``noise`` (B, latent_dim), if given, is added instead."""
         with torch.autocast(state_f.device.type, dtype=torch.bfloat16, enabled=self.bf16):
             s, g = self.normalize_inputs(state_f, goal_f)
             mu = self.prior(s)
             dmu = self.posterior(s, g)
             z = mu + dmu
-            if sample:
+            if noise is not None:
+                z = z + noise
+            elif sample:
                 z = z + self.sigma * torch.randn_like(z)
             a = self.decoder(s, normalize_latent(z, self.latent_eps))
         return a.float(), kl_divergence(dmu.float(), self.sigma)
@@ -276,18 +320,22 @@ class LatentController(nn.Module):
             a = a.detach().cpu().numpy()
         return a[0] if single else a
 
-    def _encode_t(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _encode_t(self, obs: torch.Tensor, noise: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         sd = self.state_dim
         s, g = self.normalize_inputs(obs[:, :sd], obs[:, sd:])
         z = self.prior(s) + self.posterior(s, g)
+        if noise is not None:
+            z = z + self._tensor(noise)
         return s, normalize_latent(z, self.latent_eps)
 
     @torch.inference_mode()
     def encode(self, obs: np.ndarray) -> np.ndarray:
-        """Observation(s) (state + goal features) -> deterministic unit-norm latent(s)."""
+        """Observation(s) (state + goal features) -> unit-norm latent(s): the mean latent, or a
+        sampled one when ``latent_noise > 0``."""
         x, single = self._array(obs, self.state_dim + self.goal_dim, "obs")
         fast = self._numpy_path(len(x))
-        z = fast.encode(x)[1] if fast is not None else self._encode_t(self._tensor(x))[1]
+        noise = self._noise(len(x))
+        z = fast.encode(x, noise)[1] if fast is not None else self._encode_t(self._tensor(x), noise)[1]
         return self._out(z, single)
 
     @torch.inference_mode()
@@ -307,12 +355,13 @@ class LatentController(nn.Module):
 
     @torch.inference_mode()
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """Observation(s) -> excitations in [0, 1] (deterministic encoder, then the decoder)."""
+        """Observation(s) -> excitations in [0, 1] (:meth:`encode`'s latent, then the decoder)."""
         x, single = self._array(obs, self.state_dim + self.goal_dim, "obs")
         fast = self._numpy_path(len(x))
+        noise = self._noise(len(x))
         if fast is not None:
-            return self._out(fast.decode(*fast.encode(x)), single)
-        s, z = self._encode_t(self._tensor(x))
+            return self._out(fast.decode(*fast.encode(x, noise)), single)
+        s, z = self._encode_t(self._tensor(x), noise)
         return self._out(self.decoder(s, z), single)
 
     # ------------------------------------------------------------------ checkpoints
@@ -327,6 +376,7 @@ class LatentController(nn.Module):
             "meta": dict(self.meta),
             "network_config": dict(self.network_config),
             "config": copy.deepcopy(self.config),
+            "latent_noise": float(self.latent_noise),
             "networks": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
         }
 
@@ -339,26 +389,52 @@ class LatentController(nn.Module):
 
     @classmethod
     def from_checkpoint(cls, data: Mapping[str, Any], map_location: str | torch.device = "cpu") -> "LatentController":
-        if data.get("kind") != "freemusco.latent_controller":
-            raise ValueError("not a FreeMusco latent controller checkpoint")
+        """Rebuild from :meth:`checkpoint`'s dict; ``ValueError`` (or ``KeyError``) when it is not one."""
+        if not isinstance(data, Mapping) or data.get("kind") != "freemusco.latent_controller":
+            held = (f"its keys: {', '.join(map(str, list(data)[:4])) or 'none'}" if isinstance(data, Mapping)
+                    else f"it holds a {type(data).__name__}")
+            raise ValueError(f"a torch file but not a FreeMusco latent controller checkpoint ({held})")
         if data.get("format_version") != FORMAT_VERSION:
             raise ValueError(
-                f"checkpoint format_version {data.get('format_version')} is not supported (this code reads {FORMAT_VERSION})"
+                f"a checkpoint of another format version: format_version {data.get('format_version')} is not "
+                f"supported (this code reads {FORMAT_VERSION})"
             )
         ctrl = cls(data["meta"], data["network_config"], data.get("config"))
-        ctrl.load_state_dict(data["networks"])
+        try:
+            ctrl.load_state_dict(data["networks"])
+        except RuntimeError as e:  # torch lists every key on many lines: the first says enough
+            raise ValueError(f"a damaged checkpoint: its weights do not fit its network config "
+                             f"({str(e).splitlines()[0]})") from None
+        ctrl.set_latent_noise(float(data.get("latent_noise", 0.0)))  # older files: the mean latent
         ctrl.to(map_location)
         ctrl.eval()
         return ctrl
 
     @classmethod
     def load(cls, path: str | os.PathLike, map_location: str | torch.device = "cpu", env: Any = None) -> "LatentController":
-        """Load a controller (or training) checkpoint; with ``env``, also :meth:`check_env` it."""
-        data = torch.load(path, map_location=map_location, weights_only=True)
-        ctrl = cls.from_checkpoint(data, map_location)
+        """Load a controller (or training) checkpoint; with ``env``, also :meth:`check_env` it. A
+        file that is not one (text, truncated, another format version or character, ...) raises
+        :class:`~latent_controller.file_checks.BadFileError` naming it; the file is only read."""
+        ctrl = cls.read_checkpoint(path, map_location=map_location)[1]
         if env is not None:
             ctrl.check_env(env)
         return ctrl
+
+    @classmethod
+    def read_checkpoint(cls, path: str | os.PathLike, training: bool = False,
+                        map_location: str | torch.device = "cpu") -> tuple[dict[str, Any], "LatentController"]:
+        """The checked checkpoint dict in ``path`` and its controller (which remembers the file
+        as ``source``); ``training``: it must also hold training state (a run to resume or
+        compact). Every problem raises a ``BadFileError`` naming the file; the file is only read."""
+        what = "training checkpoint" if training else "controller checkpoint"
+        data = read_torch_file(path, what)
+        with about_file(path, what):
+            ctrl = cls.from_checkpoint(data, map_location)
+        if training and not isinstance(data.get("training"), Mapping):
+            raise BadFileError(path, "a controller checkpoint without training state (a shipped controller?), "
+                                     "not a training checkpoint")
+        ctrl.source = str(path)
+        return data, ctrl
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> None:

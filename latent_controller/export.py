@@ -13,19 +13,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import torch
-
 from latent_controller.controller import LatentController, atomic_save
+from latent_controller.file_checks import BadFileError, cli_main
 
 
 def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: list[str] | None = None,
            checkpoint: str = "latest.pt") -> dict:
     """Write the shipped checkpoint ``dst`` from ``run_dir/checkpoint``; returns its provenance."""
+    if Path(run_dir).is_file():  # a checkpoint given where its run folder belongs
+        raise BadFileError(run_dir, f"a file, not a run folder (pass the folder that holds {checkpoint})")
     src = Path(run_dir) / checkpoint
-    if not src.is_file():
-        raise FileNotFoundError(f"no training checkpoint at {src}")
-    data = torch.load(src, map_location="cpu", weights_only=True)
-    LatentController.from_checkpoint(data)  # validates before anything is written
+    data = LatentController.read_checkpoint(src)[0]  # validates before anything is written
     training = data.pop("training", None) or {}
     if not training:  # best.pt records where in the run it was taken
         training = {k: data.pop(k) for k in ("iteration", "env_steps", "elapsed_s") if k in data}
@@ -51,6 +49,7 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
     return provenance
 
 
+@cli_main
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m latent_controller.export", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

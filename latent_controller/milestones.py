@@ -7,7 +7,9 @@
 * **walk** at 0.5, 1.0 and 1.5 m/s for 10 s (M2: no fall, speed error <= 0.2 m/s after a 2 s settle);
 * **switch**: stand for 3 s, then 1.2 m/s for 7 s (M2: survives the switch).
 
-Episodes use seeds ``--seed + i``, the default reset noise and a fixed initial heading.
+Episodes use seeds ``--seed + i``, the default reset noise and a fixed initial heading. The
+controller runs its own run-time latent (``latent_noise``: the one it was trained with) unless
+``--latent-noise`` picks the mean (0) or another std.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 import freemusco_envs  # noqa: F401
 from freemusco_envs.registration import env_id
 from latent_controller.controller import LatentController
+from latent_controller.file_checks import cli_main
 from latent_controller.probe import run_episode
 
 WALK_SPEEDS = (0.5, 1.0, 1.5)
@@ -35,7 +38,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
     stand = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
-    out: dict[str, Any] = {"episodes": episodes, "seconds": seconds}
+    out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0))}
     try:
         runs: dict[str, tuple[float, Any]] = {"stand": (0.0, None)}
         runs.update({f"walk_{v}": (v, None) for v in WALK_SPEEDS})
@@ -58,6 +61,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     return out
 
 
+@cli_main
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(prog="python -m latent_controller.milestones", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -67,17 +71,24 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--seed", type=int, default=20_000)
+    p.add_argument("--latent-noise", type=float, default=None,
+                   help="run-time latent: 0 = the mean latent, > 0 = sampled with this std, seeded per episode "
+                        "(default: the checkpoint's latent_noise, i.e. the latent it was trained with)")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
+        p.error(f"--latent-noise must be a finite number >= 0, got {args.latent_noise}")
     if args.checkpoint:
         ctrl = LatentController.load(args.checkpoint)
     else:
         from latent_controller import load_pretrained
 
         ctrl = load_pretrained(args.character)
+    ctrl.set_latent_noise(args.latent_noise)
     res = measure(ctrl, args.episodes, args.seconds, args.seed)
+    print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}")
     for name in ("stand", *(f"walk_{v}" for v in WALK_SPEEDS), "switch"):
         r = res[name]
         err = r["speed_error_mean"]

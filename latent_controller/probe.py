@@ -2,7 +2,8 @@
 
 A run is judged by what the character does in MuJoCo, not by the world model's objective:
 :func:`run_probe` plays a few episodes from reset (standing at 0 m/s, walking at ``walk_speed``)
-with the deterministic controller and reports how long the character stays up and how well it
+with the controller's run-time latent (``ctrl.latent_noise``: the mean one, or a sampled one seeded
+per episode) and reports how long the character stays up and how well it
 tracks the speed (``probe/*``). The same episodes' first steps, rolled out closed-loop through the
 world model from the same start states and goals, give the model's *on-policy* divergence in root
 height, up axis and speed at steps 8, 16 and the policy horizon (``wm/onpolicy_*``): the number
@@ -56,6 +57,8 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
     """Play ``steps`` control steps of ``ctrl.act`` from reset under ``goal``; ``switch = (step,
     goal2)`` sets ``goal2`` at that step (the controller sees it from the next observation on, one
     control step later, as in collection)."""
+    if hasattr(ctrl, "set_latent_noise"):  # a sampled run-time latent repeats with the episode
+        ctrl.set_latent_noise(seed=seed)
     obs, info = env.reset(seed=seed, options={"goal": goal})
     goal_vec = np.array(info["goal_vector"], dtype=np.float64)
     states = [np.array(info["sim_state"], dtype=np.float64)]
@@ -80,14 +83,27 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
     return Episode(up * dt, up == steps, err, states, goal_vec)
 
 
+def episode_noise(ctrl: LatentController, seeds: list[int], T: int) -> np.ndarray | None:
+    """The run-time latent noise :func:`run_episode` draws in its first ``T`` steps for each seed,
+    (T, B, latent_dim); ``None`` for the mean latent."""
+    if ctrl.latent_noise <= 0:
+        return None
+    rngs = [np.random.default_rng(s) for s in seeds]
+    return np.stack([np.stack([ctrl.latent_noise * r.standard_normal((1, ctrl.latent_dim))[0] for r in rngs])
+                     for _ in range(T)]).astype(np.float32)
+
+
 @torch.no_grad()
-def _model_rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torch.Tensor, T: int) -> torch.Tensor:
-    """Closed-loop world-model rollout with the deterministic controller: (T + 1, B, S)."""
+def _model_rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torch.Tensor, T: int,
+                   noise: np.ndarray | None = None) -> torch.Tensor:
+    """Closed-loop world-model rollout with the controller (and, when given, the same latent
+    noise as the real episodes): (T + 1, B, S)."""
     lay = wm.layout
     s = s0
     out = [s]
-    for _ in range(T):
-        a, _ = ctrl.policy_step(sf.state_features(s, lay), sf.goal_features(s, goal, lay), sample=False)
+    for t in range(T):
+        eps = None if noise is None else torch.from_numpy(noise[t]).to(s.device)
+        a, _ = ctrl.policy_step(sf.state_features(s, lay), sf.goal_features(s, goal, lay), sample=False, noise=eps)
         s, _ = wm(s, a)
         out.append(s)
     return torch.stack(out)
@@ -109,13 +125,14 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
     steps = int(round(seconds / env.unwrapped.dt))
     T = max(probe_steps(horizon))
     out: dict[str, float] = {}
-    starts, goals, real = [], [], []
+    starts, goals, real, seeds = [], [], [], []
     try:
         for task, speed in (("stand", 0.0), ("walk", float(walk_speed))):
             ups, fulls, errs = [], [], []
             for i in range(episodes):
                 goal = {"speed": speed, "direction": 0.0, "facing": 0.0}
                 ep = run_episode(env, ctrl, goal, seed + i, steps, T)
+                seeds.append(seed + i)
                 ups.append(ep.time_up)
                 fulls.append(ep.full)
                 errs.append(ep.speed_error)
@@ -138,7 +155,7 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
         origin = sf.split(s0, lay)[0][:, 0, :2]
         s0 = sf.recenter(s0, lay, origin)
         g = torch.tensor(np.stack(goals), dtype=torch.float32, device=device)
-        model = _root_quantities(_model_rollout(wm, ctrl, s0, g, T), lay)
+        model = _root_quantities(_model_rollout(wm, ctrl, s0, g, T, episode_noise(ctrl, seeds, T)), lay)
         mj = torch.tensor(np.stack(real, 1), dtype=torch.float32, device=device)  # (T+1, B, S), NaN after a fall
         sim = _root_quantities(mj, lay)
         for k in probe_steps(horizon):

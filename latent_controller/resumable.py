@@ -18,7 +18,8 @@ from typing import Any
 
 import torch
 
-from latent_controller.controller import atomic_save
+from latent_controller.controller import LatentController, atomic_save
+from latent_controller.file_checks import cli_main
 
 _KEEP_PRECISION = ("mean", "var", "count", "std")
 
@@ -56,10 +57,7 @@ def _nbytes(obj: Any) -> int:
 
 def compact(src: str | Path, dst: str | Path, max_mb: float = 20.0) -> dict[str, float]:
     """Write the compact copy of ``src`` to ``dst``; returns its size and the buffer slots kept."""
-    data = torch.load(src, map_location="cpu", weights_only=True)
-    tr = data.get("training")
-    if tr is None:
-        raise ValueError(f"{src} has no training state (is it a shipped controller?)")
+    data = LatentController.read_checkpoint(src, training=True)[0]  # a bad file: one line, nothing written
     data = _half(data)
     buf = data["training"].get("buffer")
     slots = 0
@@ -76,6 +74,7 @@ def compact(src: str | Path, dst: str | Path, max_mb: float = 20.0) -> dict[str,
     return {"mb": size, "buffer_slots": float(min(slots, int(buf["size"])) if buf is not None else 0)}
 
 
+@cli_main
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m latent_controller.resumable", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

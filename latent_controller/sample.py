@@ -20,6 +20,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from latent_controller.file_checks import cli_main
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m latent_controller.sample", description=__doc__.split("\n\n")[0])
@@ -40,6 +42,7 @@ def random_unit_latents(n: int, dim: int, rng: np.random.Generator) -> np.ndarra
     return (z / np.linalg.norm(z, axis=1, keepdims=True)).astype(np.float32)
 
 
+@cli_main
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     args = build_parser().parse_args(argv)
     if args.n < 1 or args.seconds_per_latent <= 0:

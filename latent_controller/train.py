@@ -27,6 +27,7 @@ from typing import Any, Sequence
 import yaml
 
 from latent_controller.config import load_config, parse_set
+from latent_controller.file_checks import BadFileError, check_torch_file, cli_main
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,17 +104,18 @@ class _MetricsLog:
 
 def _config_of(checkpoint: Path, out: Path) -> Path:
     """Write the training config stored in ``checkpoint`` to ``out/config.yaml``; return its path."""
-    import torch
+    from latent_controller.controller import LatentController
 
-    cfg = torch.load(checkpoint, map_location="cpu", weights_only=True).get("config")
+    cfg = LatentController.read_checkpoint(checkpoint, training=True)[0].get("config")
     if not cfg:
-        raise SystemExit(f"--resume-from: {checkpoint} stores no config; pass --config")
+        raise BadFileError(checkpoint, "a training checkpoint that stores no config: pass --config")
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "config.yaml", "w") as f:
         yaml.safe_dump(cfg, f, sort_keys=False)
     return out / "config.yaml"
 
 
+@cli_main
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Run training; returns a summary (iterations, mean stage times, last metrics, checkpoint)."""
     args = build_parser().parse_args(argv)
@@ -135,8 +137,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if args.resume and args.resume_from:
         raise SystemExit("give either --resume (OUT/latest.pt) or --resume-from CKPT, not both")
     if args.resume_from is not None:
-        if not Path(args.resume_from).is_file():
-            raise SystemExit(f"--resume-from: no checkpoint at {args.resume_from}")
+        check_torch_file(args.resume_from, "training checkpoint")  # a text file, a truncated copy: one line now
         if ckpt.exists():
             raise SystemExit(f"{ckpt} exists: continue it with --resume, or choose another --out")
     if args.resume and args.config is None and (out / "config.yaml").exists():
@@ -148,6 +149,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     cfg = load_config(config_path, overrides)
     if args.resume and not ckpt.exists():
         raise SystemExit(f"--resume: no checkpoint at {ckpt}")
+    if args.resume:
+        check_torch_file(ckpt, "training checkpoint")
     if not args.resume and ckpt.exists():
         raise SystemExit(f"{ckpt} exists: pass --resume to continue it, or choose another --out")
 
@@ -156,7 +159,11 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg)
     if args.resume or args.resume_from:
-        trainer.load(str(args.resume_from or ckpt))
+        try:
+            trainer.load(str(args.resume_from or ckpt))
+        except BaseException:
+            trainer.close()  # e.g. a checkpoint of another character: leave no worker processes behind
+            raise
     with open(out / "config.yaml", "w") as f:
         yaml.safe_dump(cfg, f, sort_keys=False)
 
@@ -212,6 +219,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                           f"walk {last['probe/walk_time_up']:.2f}s (err {last['probe/walk_speed_error']:.2f}) "
                           f"score {last['probe/score']:.3f} | wm on-policy up@{cfg['policy']['horizon']} "
                           f"{last.get('wm/onpolicy_up_' + str(cfg['policy']['horizon']), math.nan):.3f}", flush=True)
+                if trainer.curriculum_note:  # why the probe widened or held the goals
+                    (bar.write if bar is not None else print)(f"  {trainer.curriculum_note}")
             log.write(last)
             log.flush_files()
             for k in totals:

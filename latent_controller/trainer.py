@@ -39,6 +39,7 @@ from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector_factory import make_collector
 from latent_controller.controller import LatentController, env_metadata
 from latent_controller.critic import CriticLearner
+from latent_controller.file_checks import BadFileError
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
 from latent_controller.probe import probe_keys, run_probe
 from latent_controller.threads import limit_threads
@@ -87,7 +88,7 @@ class Trainer:
             act_model = None
             if cfg["world_model"]["activation"] == "analytic":
                 act_model = MuscleActivation.from_mujoco(u.model, int(u.frame_skip))
-                if act_model is None:
+                if act_model is None and u.layout.n_muscles > 0:  # no activation states (motors): nothing to model
                     raise ValueError("world_model.activation 'analytic' needs MuJoCo muscle actuators (dyntype muscle) "
                                      "on every actuator; use 'learned'")
             self.controller = LatentController.from_env(env, cfg)
@@ -108,7 +109,8 @@ class Trainer:
 
         wm = cfg["world_model"]
         self.world_model = WorldModel(self.layout, self.meta["dt"], self.energy_scale, int(wm["hidden"]),
-                                      int(wm["layers"]), min_std=float(wm["min_std"]), activation=act_model)
+                                      int(wm["layers"]), min_std=float(wm["min_std"]), activation=act_model,
+                                      action_dim=self.meta["action_dim"])
         self.controller.to(self.device)
         self.world_model.to(self.device)
         self.controller.bf16 = self.world_model.bf16 = bool(cfg["bf16"])
@@ -133,6 +135,7 @@ class Trainer:
         self.elapsed_s = 0.0
         self.best_probe_score = -math.inf
         self._probe_env: gym.Env | None = None
+        self.curriculum_note = ""  # the last probe's widen/hold reason (curriculum.widen_on: probe)
         self._apply_curriculum()
 
     # ------------------------------------------------------------------ curriculum
@@ -150,15 +153,37 @@ class Trainer:
         new = dataclasses.replace(sampler, ranges=dataclasses.replace(sampler.ranges, speed=speed))
         self.collector.set_env_attr("goal_sampler", new)
 
+    def curriculum_from_probe(self, m: Mapping[str, float]) -> str:
+        """``curriculum.widen_on: probe``: widen the speed goals by ``probe_speed_step`` and ramp the
+        energy weight by ``probe_energy_step`` when the probe's stand and walk episodes both stay up
+        at least ``probe_stand_up`` / ``probe_walk_up`` of ``probe.seconds``. Returns why it widened
+        or held (one line, for the log)."""
+        c, cur = self.config["curriculum"], self.curriculum
+        if not c["enabled"] or c["widen_on"] != "probe":
+            return ""
+        secs = float(self.config["probe"]["seconds"])
+        stand, walk = m["probe/stand_time_up"] / secs, m["probe/walk_time_up"] / secs
+        bars = f"stand up {stand:.2f} (bar {float(c['probe_stand_up']):.2f}), walk up {walk:.2f} (bar {float(c['probe_walk_up']):.2f})"
+        if stand < float(c["probe_stand_up"]) or walk < float(c["probe_walk_up"]):
+            return f"curriculum held at {self._speed_range_now()[1]:.2f} m/s: {bars}"
+        old = cur["speed_max"]
+        cur["speed_max"] = min(self.speed_range[1], old + float(c["probe_speed_step"]))
+        cur["energy_factor"] = min(1.0, cur["energy_factor"] + float(c["probe_energy_step"]))
+        if cur["speed_max"] != old:
+            self._apply_curriculum()
+        return (f"curriculum widened to {self._speed_range_now()[1]:.2f} m/s, energy factor {cur['energy_factor']:.2f}: "
+                f"{bars}")
+
     def update_curriculum(self, falls_per_1k: float) -> dict[str, float]:
-        """Widen speed goals and ramp the energy weight in while the collected fall rate (an EMA of
-        falls per 1000 collected steps) is at most ``curriculum.fall_threshold``."""
+        """Track the collected fall rate (an EMA of falls per 1000 collected steps); with
+        ``curriculum.widen_on: falls`` widen the speed goals and ramp the energy weight in while it is
+        at most ``curriculum.fall_threshold`` (``probe``: see :meth:`curriculum_from_probe`)."""
         c, cur = self.config["curriculum"], self.curriculum
         if c["enabled"] and math.isfinite(falls_per_1k):
             ema = cur["falls_ema"]
             a = float(c["ema"])
             cur["falls_ema"] = falls_per_1k if not math.isfinite(ema) else (1 - a) * ema + a * falls_per_1k
-            if cur["falls_ema"] <= float(c["fall_threshold"]):
+            if c["widen_on"] == "falls" and cur["falls_ema"] <= float(c["fall_threshold"]):
                 old = cur["speed_max"]
                 cur["speed_max"] = min(self.speed_range[1], old + float(c["speed_step"]))
                 cur["energy_factor"] = min(1.0, cur["energy_factor"] + float(c["energy_step"]))
@@ -399,6 +424,9 @@ class Trainer:
         m = run_probe(self._probe_env, self.controller, self.world_model, int(self.config["policy"]["horizon"]),
                       episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]))
         m["time/probe"] = time.perf_counter() - t0
+        self.curriculum_note = self.curriculum_from_probe(m)
+        m["curriculum/speed_max"] = self._speed_range_now()[1]
+        m["curriculum/energy_factor"] = self.curriculum["energy_factor"]
         return m
 
     # ------------------------------------------------------------------ checkpoints
@@ -440,18 +468,20 @@ class Trainer:
         """Resume from a checkpoint written by :meth:`save`. The replay buffer is restored when the
         checkpoint has one (``logging.save_buffer``), else it starts empty and is refilled by
         ``collection.warmup_steps``; the envs restart from reset."""
-        data = torch.load(path, map_location="cpu", weights_only=True)  # RNG states must stay on the CPU
-        ctrl = LatentController.from_checkpoint(data, self.device)
+        # a bad file (text, truncated, another format version, no training state): one BadFileError line
+        data, ctrl = LatentController.read_checkpoint(path, training=True, map_location=self.device)  # data on the CPU
         for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
             if ctrl.meta.get(key) != self.meta.get(key):
-                raise ValueError(f"cannot resume from {path}: its {key} is {ctrl.meta.get(key)!r}, "
-                                 f"this run's env has {self.meta.get(key)!r}")
+                raise BadFileError(path, f"cannot resume from it: its {key} is {ctrl.meta.get(key)!r}, "
+                                         f"this run's env has {self.meta.get(key)!r}")
         if ctrl.network_config != self.controller.network_config:
-            raise ValueError(f"cannot resume from {path}: network config differs "
-                             f"({ctrl.network_config} vs {self.controller.network_config})")
-        tr = data.get("training")
-        if tr is None:
-            raise ValueError(f"{path} is a controller checkpoint without training state; cannot resume")
+            raise BadFileError(path, f"cannot resume from it: network config differs "
+                                     f"({ctrl.network_config} vs {self.controller.network_config})")
+        tr = data["training"]
+        version = tr.get("format_version", 1)
+        if not isinstance(version, int) or version > TRAIN_FORMAT_VERSION:  # written by newer code; older ones load as before
+            raise BadFileError(path, f"training state of another format version: format_version {version!r} "
+                                     f"(this code reads up to {TRAIN_FORMAT_VERSION})")
         self.controller.load_state_dict(data["networks"])
         self.world_model.load_state_dict(tr["world_model"])
         self.opt_wm.load_state_dict(tr["opt_world_model"])

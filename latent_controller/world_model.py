@@ -19,7 +19,10 @@ exact gradients through the one path by which excitations act on the body. A lea
 test on recorded humanoid data). The computed next activation is also fed to the network, which
 then only has to learn the body's response. ``activation="learned"`` (used when the model's
 actuators are not all MuJoCo muscles) predicts a residual, ``act' = clamp(act + dact, 0, 1)``:
-"no change" is then the zero output and the clamp enforces the [0, 1] range.
+"no change" is then the zero output and the clamp enforces the [0, 1] range. A torque twin
+(``FreeMusco/<Character>Torque-v0``) has no activation states (``layout.n_muscles == 0``): there
+is nothing to compute or learn, and its actions (``action_dim``, two per motor) only enter the
+network's input.
 """
 
 from __future__ import annotations
@@ -136,10 +139,13 @@ class WorldModel(nn.Module):
         min_std: float = 1e-2,
         delta_min_std: float = 1e-4,
         activation: MuscleActivation | None = None,
+        action_dim: int | None = None,
     ) -> None:
         super().__init__()
         self.layout = layout
         nb, nm = layout.n_bodies, layout.n_muscles
+        # one action per muscle by default; a torque twin has actions but no activation states
+        self.action_dim = nm if action_dim is None else int(action_dim)
         self.activation = activation
         self.learned_act = activation is None
         self.out_dim = nb * 6 + (nm if self.learned_act else 0) + 1
@@ -147,7 +153,7 @@ class WorldModel(nn.Module):
         self.energy_scale = float(energy_scale)
         self.state_norm = RunningNorm(layout.state_dim, min_std=min_std)
         self.delta_norm = RunningNorm(self.out_dim, min_std=delta_min_std, clip=0.0)
-        in_dim = layout.state_dim + nm + (0 if self.learned_act else nm)
+        in_dim = layout.state_dim + self.action_dim + (0 if self.learned_act else nm)
         self.net = mlp(in_dim, hidden, layers, self.out_dim, layer_norm=True)
         self.bf16 = False  # run the MLP (only) under bfloat16 autocast; geometry stays float32
         with torch.no_grad():  # start near "no change" (normalised output ~ 0)

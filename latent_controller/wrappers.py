@@ -23,6 +23,14 @@ Observation space
     returned (a separate ObservationWrapper would run after the state was already dropped, so the
     two parts must live in one wrapper anyway).
 
+Latent noise (documented choice)
+    ``latent_noise`` (default: the controller's own, i.e. the latent it was trained with) is the
+    std of Gaussian noise added to the unit latent before it is put back on the sphere:
+    ``z = normalize(a / |a| + latent_noise * eps)``, as training decodes
+    ``normalize(mu + delta_mu + sigma * eps)`` around a unit prior mean. ``0`` decodes the chosen
+    direction as it is. The noise comes from the wrapper's own generator, seeded by ``seed`` and
+    reseeded by ``reset(seed=...)``.
+
 ``info["latent"]`` holds the unit latent used for the step. Decoding uses the controller's numpy
 fast path (no autograd) when numpy's BLAS runs one thread (``latent_controller.threads.limit_threads(1)``,
 which the task CLIs call), and torch under ``inference_mode`` otherwise.
@@ -56,11 +64,16 @@ class LatentActionWrapper(gym.ActionWrapper):
     """Latent ``z`` in, muscle excitations out; observation = character state (see module doc)."""
 
     def __init__(self, env: gym.Env, controller: LatentController | str | os.PathLike,
-                 zero_tol: float = ZERO_TOL) -> None:
+                 zero_tol: float = ZERO_TOL, latent_noise: float | None = None, seed: int | None = None) -> None:
         super().__init__(env)
         self.controller = as_controller(controller)
         self.controller.check_env(env)
         self.controller.eval()
+        noise = self.controller.latent_noise if latent_noise is None else latent_noise
+        if not (isinstance(noise, (int, float)) and np.isfinite(noise) and noise >= 0):
+            raise ValueError(f"latent_noise must be a finite number >= 0, got {latent_noise!r}")
+        self.latent_noise = float(noise)
+        self._latent_rng = np.random.default_rng(seed)
         self.state_dim = int(self.controller.state_dim)
         self.latent_dim = int(self.controller.latent_dim)
         self.zero_tol = float(zero_tol)
@@ -105,9 +118,11 @@ class LatentActionWrapper(gym.ActionWrapper):
             bad = np.flatnonzero(~np.isfinite(a))
             raise ValueError(f"latent action contains NaN/inf at index {bad.tolist()[:5]}")
         n = float(np.sqrt(np.dot(a, a)))
-        if n < self.zero_tol:
-            return self.prior_latent()
-        return a / n
+        z = self.prior_latent() if n < self.zero_tol else a / n
+        if self.latent_noise > 0:
+            z = z + (self.latent_noise * self._latent_rng.standard_normal(self.latent_dim)).astype(np.float32)
+            z = z / max(float(np.linalg.norm(z)), self.zero_tol)
+        return z.astype(np.float32, copy=False)
 
     def action(self, action: Any) -> np.ndarray:
         z = self.latent(action)
@@ -123,6 +138,8 @@ class LatentActionWrapper(gym.ActionWrapper):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            self._latent_rng = np.random.default_rng(seed)
         return self._keep(obs), info
 
     def step(self, action):

@@ -15,6 +15,7 @@ import gymnasium as gym
 import yaml
 
 from freemusco_envs.registration import env_id as make_env_id
+from latent_controller.file_checks import cli_main
 from tasks.controllers import CHECKPOINT_DIR_ENV, resolve_controller
 from tasks.evaluation import evaluate_navigate, evaluate_ribbon, record_video
 from tasks.plots import plot_trajectories
@@ -76,6 +77,7 @@ def build_parser(task: str) -> argparse.ArgumentParser:
     return p
 
 
+@cli_main
 def main(task: str, argv: Sequence[str] | None = None) -> dict[str, Any]:
     args = build_parser(task).parse_args(argv)
     from latent_controller.threads import limit_threads

@@ -1,8 +1,9 @@
 """Trained task policies: where the shipped ones live (``tasks/pretrained/<slug>.zip`` + its
 VecNormalize ``.pkl``), loading a PPO zip as a deterministic ``policy(obs) -> action``
-(:class:`Policy`, :func:`load_policy`, :func:`load_policy_files`), and the checks that a policy fits
-an env (:func:`check_policy_spaces`) and the low-level controller it was trained with
-(:func:`controller_mismatch`). Stable-Baselines3 is imported when a policy is loaded.
+(:class:`Policy`, :func:`load_policy`, :func:`load_policy_files`; a file that is no PPO zip or
+VecNormalize pickle raises ``latent_controller.file_checks.BadFileError`` naming it), and the
+checks that a policy fits an env (:func:`check_policy_spaces`) and the low-level controller it was
+trained with (:func:`controller_mismatch`). Stable-Baselines3 is imported when a policy is loaded.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from freemusco_envs.registration import env_id as make_env_id
+from latent_controller.file_checks import BadFileError, check_zip, read_pickle
 from tasks.controllers import file_sha256
 
 
@@ -83,23 +85,38 @@ class Policy:
         return action
 
 
-def load_policy_files(model_path: str | os.PathLike, vecnormalize_path: str | os.PathLike | None = None) -> Policy:
-    """Load a PPO zip (and its VecNormalize ``.pkl``, found beside it when not given) as a :class:`Policy`."""
-    import pickle
-
+def read_ppo_zip(path: str | os.PathLike) -> Any:
+    """The SB3 PPO model saved in ``path`` (on the CPU, schedules replaced: inference only); a file
+    that is not one (text, truncated, a torch checkpoint, another zip, ...) raises ``BadFileError``."""
     from stable_baselines3 import PPO
 
-    model_path = Path(model_path)
-    if not model_path.is_file():
-        raise FileNotFoundError(f"policy not found: {model_path}")
+    what = "Stable-Baselines3 PPO model zip"
+    p = check_zip(path, what, members=("data", "policy.pth"))
     custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
-    model = PPO.load(model_path, device="cpu", custom_objects=custom)
+    try:
+        return PPO.load(p, device="cpu", custom_objects=custom)
+    except Exception as e:  # SB3 fails on a damaged or foreign model with any error: name the file instead
+        raise BadFileError(p, f"a model zip Stable-Baselines3 cannot load as PPO ({type(e).__name__}: {e}), "
+                              f"not a usable {what}") from None
+
+
+def read_vecnormalize(path: str | os.PathLike) -> Any:
+    """The VecNormalize statistics pickled in ``path`` (``training`` off); any other file raises
+    ``BadFileError``. Like ``VecNormalize.load`` it unpickles: for files one trusts."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    vn = read_pickle(path, "VecNormalize pickle", VecNormalize)
+    vn.training = False
+    return vn
+
+
+def load_policy_files(model_path: str | os.PathLike, vecnormalize_path: str | os.PathLike | None = None) -> Policy:
+    """Load a PPO zip (and its VecNormalize ``.pkl``, found beside it when not given) as a :class:`Policy`.
+    A missing file raises ``FileNotFoundError``, any other bad file ``BadFileError``, both naming it."""
+    model_path = Path(model_path)
+    model = read_ppo_zip(model_path)
     vn_path = Path(vecnormalize_path) if vecnormalize_path else vecnormalize_path_for(model_path)
-    vn = None
-    if vn_path is not None:
-        with open(vn_path, "rb") as f:  # VecNormalize.load without a venv: only the statistics are needed
-            vn = pickle.load(f)
-        vn.training = False
+    vn = None if vn_path is None else read_vecnormalize(vn_path)  # without a venv: only the statistics are needed
     return Policy(model, vn, str(model_path))
 
 
@@ -130,8 +147,10 @@ def check_policy_spaces(policy: Any, env: gym.Env) -> None:
     for what in ("observation_space", "action_space"):
         ps = getattr(policy, what, None)
         if ps is not None and getattr(ps, "shape", None) != getattr(env, what).shape:
-            raise ValueError(f"policy {what} {ps.shape} does not match the env's {getattr(env, what).shape} "
-                             f"(trained for another character or low-level controller?)")
+            problem = (f"policy {what} {ps.shape} does not match the env's {getattr(env, what).shape} "
+                       f"(trained for another character or low-level controller?)")
+            source = getattr(policy, "source", "")
+            raise BadFileError(source, problem) if source else ValueError(problem)  # a policy file: name it
 
 
 def controller_mismatch(model_path: str | os.PathLike, controller_source: str) -> str | None:

@@ -287,3 +287,26 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     res = milestones.measure(Ctrl(), episodes=2, seconds=10.0)
     assert res["stand"]["full"] == 2 and res["M1"]
     assert res["switch"]["full"] == 2 and res["M2"]
+
+
+def test_probe_curriculum_widens_on_passing_probes_and_says_why(trainer):
+    cfg = trainer.config["curriculum"]
+    cur = trainer.curriculum
+    old_rule = cfg["widen_on"]
+    cfg["widen_on"] = "probe"
+    try:
+        cur.update(speed_max=0.5, energy_factor=0.0, falls_ema=0.0)
+        trainer.update_curriculum(0.0)  # the fall rule does not widen under widen_on: probe
+        assert cur["speed_max"] == 0.5
+        secs = trainer.config["probe"]["seconds"]
+        note = trainer.curriculum_from_probe({"probe/stand_time_up": secs, "probe/walk_time_up": 0.5 * secs})
+        assert cur["speed_max"] == 0.5 and "held" in note and "walk up 0.50" in note
+        note = trainer.curriculum_from_probe({"probe/stand_time_up": secs, "probe/walk_time_up": secs})
+        step = cfg["probe_speed_step"]
+        assert cur["speed_max"] == pytest.approx(min(trainer.speed_range[1], 0.5 + step)) and "widened" in note
+        assert cur["energy_factor"] == pytest.approx(cfg["probe_energy_step"])
+        assert trainer.collector.get_attr("goal_sampler").ranges.speed[1] == pytest.approx(cur["speed_max"])
+    finally:
+        cfg["widen_on"] = old_rule
+        cur.update(speed_max=0.5, energy_factor=0.0, falls_ema=math.nan)
+        trainer._apply_curriculum()

@@ -35,7 +35,7 @@ def run(out, *extra):
     return main(args + list(extra))
 
 
-def test_train_checkpoint_reload_resume(tmp_path):
+def test_train_checkpoint_reload_resume(tmp_path, capsys):
     out = tmp_path / "run"
     summary = run(out, "--iterations", "2")
     assert summary["iteration"] == 2 and summary["reason"] == "iterations"
@@ -51,6 +51,9 @@ def test_train_checkpoint_reload_resume(tmp_path):
     obs = np.random.default_rng(0).normal(size=(5, trained.state_dim + trained.goal_dim)).astype(np.float32)
     for path in (ckpt, out / "controller.pt"):
         loaded = LatentController.load(path)
+        assert loaded.latent_noise == trained.latent_noise > 0  # the sampled latent it was trained with
+        for c in (loaded, trained):
+            c.set_latent_noise(seed=1)
         np.testing.assert_array_equal(loaded.act(obs), trained.act(obs))
         np.testing.assert_array_equal(loaded.act(obs[0]), trained.act(obs[0]))
 
@@ -64,13 +67,16 @@ def test_train_checkpoint_reload_resume(tmp_path):
     assert torch.load(ckpt, weights_only=True)["training"]["opt_policy"]["param_groups"][0]["lr"] == 0.0005
     assert [json.loads(line)["iteration"] for line in open(out / "metrics.jsonl")] == [1, 2, 3]
 
-    # another character's config on this run's checkpoint: clear error
-    with pytest.raises(ValueError, match="character"):
-        main(["--config", str(ROOT / "configs/latent/chimanoid.yaml"), "--out", str(out), "--resume", "--no-progress",
-              "--iterations", "4"] + [x for s in TINY for x in ("--set", s)])
-    # other network sizes: clear error
-    with pytest.raises(ValueError, match="network config"):
-        run(out, "--iterations", "4", "--resume", "--set", "networks.hidden=24")
+    # another character's config on this run's checkpoint, other network sizes: one clear line, exit 2
+    for argv, what in ((["--config", str(ROOT / "configs/latent/chimanoid.yaml"), "--out", str(out), "--resume",
+                         "--no-progress", "--iterations", "4"] + [x for s in TINY for x in ("--set", s)], "character"),
+                       (["--config", CFG, "--out", str(out), "--resume", "--no-progress", "--iterations", "4"]
+                        + [x for s in TINY for x in ("--set", s)] + ["--set", "networks.hidden=24"], "network config")):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert what in err and "Traceback" not in err
 
 
 def _opt_steps(path):

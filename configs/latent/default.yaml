@@ -107,10 +107,17 @@ critic:                      # objective critic Q(s, g) ~ discounted per-step co
 curriculum:                  # balance first: speed goals widen, energy weight ramps in, while it stays up
   enabled: true
   speed_start: 0.5           # max speed goal (m/s) at the start (collection and policy rollouts)
-  speed_step: 0.02           # widened by this per iteration while falls_ema <= fall_threshold
-  energy_step: 0.01          # energy weight factor ramp per such iteration (0 -> 1)
+  widen_on: falls            # falls: every iteration with falls_ema <= fall_threshold widens by speed_step |
+                             # probe: every probe that passes the probe_* bars widens by probe_speed_step
+                             # (the standing run's collected falls never met the threshold: issue 16)
+  speed_step: 0.02           # falls: widened by this per iteration while falls_ema <= fall_threshold
+  energy_step: 0.01          # falls: energy weight factor ramp per such iteration (0 -> 1)
   fall_threshold: 3.0        # falls per 1000 collected steps (3 = one fall per 10 s on average)
   ema: 0.05                  # smoothing of the collected falls per 1000 steps
+  probe_stand_up: 0.75       # probe: widen when the stand probe stays up this share of probe.seconds ...
+  probe_walk_up: 0.75        # ... and the walk probe too (standing stays in the goal mix: goals.p_stand)
+  probe_speed_step: 0.25     # probe: m/s added to speed_max per passing probe
+  probe_energy_step: 0.25    # probe: energy weight factor added per passing probe
 
 probe:                       # in-MuJoCo episodes from reset during training (probe/*, best.pt)
   every_minutes: 5.0

@@ -8,7 +8,7 @@
 The YAML format is documented in :mod:`freemusco_envs.characters.spec`.
 """
 
-from .builder import BUILDER_VERSION, build_mjcf, build_model, lowest_point
+from .builder import BUILDER_VERSION, build_mjcf, build_model, build_motor_model, lowest_point
 from .lengthrange import get_lengthranges
 from .spec import (
     BoneSpec,
@@ -26,6 +26,7 @@ from .spec import (
     mirror_name,
     parse_character,
 )
+from .torque_limits import TorqueLimits, derive_torque_limits
 
 __all__ = [
     "BUILDER_VERSION",
@@ -37,10 +38,13 @@ __all__ = [
     "MorphologyError",
     "MuscleSpec",
     "PathPoint",
+    "TorqueLimits",
     "WrapSpec",
     "build_mjcf",
     "build_model",
+    "build_motor_model",
     "config_dir",
+    "derive_torque_limits",
     "get_lengthranges",
     "list_characters",
     "load_character",

@@ -1,5 +1,6 @@
 """CharacterSpec → ``mujoco.MjModel``: the MJCF text of :mod:`.mjcf` with the muscles' length
-ranges from the on-disk cache (:mod:`.lengthrange`), compiled; and the lowest point of a posed model.
+ranges from the on-disk cache (:mod:`.lengthrange`), compiled; its torque-motor twin
+(:func:`build_motor_model`); and the lowest point of a posed model.
 
 The model conventions (binding, see docs/design.md) are listed in :mod:`.mjcf`.
 """
@@ -15,7 +16,8 @@ from .lengthrange import get_lengthranges
 from .mjcf import BUILDER_VERSION, DEFAULT_TIMESTEP, INTEGRATORS, spec_to_mjcf
 from .spec import CharacterSpec, load_character
 
-__all__ = ["BUILDER_VERSION", "build_mjcf", "build_model", "lowest_point", "DEFAULT_TIMESTEP", "INTEGRATORS"]
+__all__ = ["BUILDER_VERSION", "build_mjcf", "build_model", "build_motor_model", "lowest_point", "DEFAULT_TIMESTEP",
+           "INTEGRATORS"]
 
 
 def build_mjcf(spec: CharacterSpec | str, timestep: float | None = None, lengthranges=None,
@@ -38,6 +40,20 @@ def build_model(spec: CharacterSpec | str, timestep: float | None = None,
     """Compile ``spec`` (a CharacterSpec, a character name or a YAML path) into an MjModel."""
     spec = load_character(spec)
     return mujoco.MjModel.from_xml_string(build_mjcf(spec, timestep=timestep, integrator=integrator))
+
+
+def build_motor_model(spec: CharacterSpec | str, motor_limits, timestep: float | None = None,
+                      integrator: str = "implicitfast") -> mujoco.MjModel:
+    """Compile the torque twin of ``spec``: its bodies, joints and contacts with one motor per
+    joint instead of the muscles. ``motor_limits``: {joint: (negative, positive)} in N·m, or an
+    object with ``as_dict()`` giving that (``torque_limits.TorqueLimits``)."""
+    spec = load_character(spec)
+    limits = motor_limits.as_dict() if hasattr(motor_limits, "as_dict") else dict(motor_limits)
+    missing = [j for j in spec.pose_joints if j not in limits]
+    if missing:
+        raise ValueError(f"motor limits missing for joints {missing}")
+    xml = spec_to_mjcf(spec, timestep=timestep, integrator=integrator, motor_limits=limits)
+    return mujoco.MjModel.from_xml_string(xml)
 
 
 def lowest_point(model: mujoco.MjModel, data: mujoco.MjData, geom_ids=None) -> tuple[float, int]:

@@ -10,6 +10,8 @@ Model conventions (binding, see docs/design.md):
   "muscle">`` with explicit force, ``ctrlrange="0 1"``, ``actrange="0 1"`` and an explicit
   ``lengthrange`` (given by the caller; :mod:`.builder` takes it from the on-disk cache of
   :mod:`.lengthrange`), so MuJoCo never computes it.
+- the torque twin (``motor_limits``) keeps all of the above but the muscles: one ``<motor>`` per
+  joint instead, named as the joint, with ``ctrlrange`` = ``forcerange`` = the torque limits.
 - a plane ``floor`` (contype 0, conaffinity 1); body geoms contype 1, conaffinity 0: only
   geom–floor contacts, no self collision.  End-effector geoms are named like the end effectors.
 - a camera ``track`` (trackcom, side view from −y at 3.5 m) and a directional light.
@@ -51,14 +53,21 @@ INTEGRATORS = ("implicitfast", "Euler", "implicit", "RK4")
 
 
 def spec_to_mjcf(spec: CharacterSpec | str, lengthranges=None, timestep: float | None = None,
-                 integrator: str = "implicitfast") -> str:
+                 integrator: str = "implicitfast", motor_limits=None) -> str:
     """MJCF text for ``spec``.
 
     ``lengthranges``: {muscle: (lo, hi)} for the muscle actuators; None gives the tendons only (no
     actuators; used to sample length ranges).  ``integrator`` defaults to implicitfast (the
     contract); "Euler" (joint damping still implicit) is about 1.5x faster per step.
+    ``motor_limits``: {joint: (negative, positive)} torque limits (N·m, both > 0) gives the torque
+    twin instead: the same bodies, joints, geoms and contacts, no muscles (no tendons, sites or
+    wrap geoms, all massless and contact-free anyway), one ``<motor>`` per joint in spec order,
+    named as the joint, gear 1, ``ctrlrange`` = ``forcerange`` = ``[-negative, positive]``.
     """
     spec = load_character(spec)
+    motors = motor_limits is not None
+    if motors and lengthranges is not None:
+        raise ValueError("give lengthranges (muscles) or motor_limits (motors), not both")
     actuators = lengthranges is not None
     dt = DEFAULT_TIMESTEP if timestep is None else float(timestep)
     if not dt > 0:
@@ -67,7 +76,7 @@ def spec_to_mjcf(spec: CharacterSpec | str, lengthranges=None, timestep: float |
         raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
 
     sites: dict[str, list[str]] = {b.name: [] for b in spec.bones}
-    for m in spec.muscles:
+    for m in () if motors else spec.muscles:
         for i, p in enumerate(m.path):
             sites[p.bone].append(f'<site name="{m.name}_p{i}" pos="{_f(p.pos)}"/>')
         for k, w in enumerate(m.wraps):
@@ -123,7 +132,15 @@ def spec_to_mjcf(spec: CharacterSpec | str, lengthranges=None, timestep: float |
 
     tendons = []
     acts = []
-    for m in spec.muscles:
+    if motors:
+        for j in spec.joints:
+            neg, pos = (float(x) for x in motor_limits[j.name])
+            if not (neg > 0 and pos > 0):
+                raise ValueError(f"motor limits of {j.name} must be > 0, got {(neg, pos)}")
+            rng = f"{-neg:.17g} {pos:.17g}"  # round-trips a float64: the model has the limits exactly
+            acts.append(f'    <motor name="{j.name}" joint="{j.name}" gear="1" ctrllimited="true" ctrlrange="{rng}" '
+                        f'forcelimited="true" forcerange="{rng}"/>')
+    for m in () if motors else spec.muscles:
         items = [f'      <site site="{m.name}_p{i}"/>' for i in range(len(m.path))]
         for k, w in sorted(enumerate(m.wraps), key=lambda kw: -kw[1].after):
             side = f' sidesite="{m.name}_w{k}_side"' if w.side is not None else ""

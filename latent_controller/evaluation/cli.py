@@ -14,6 +14,7 @@ from latent_controller.evaluation.config import SECTIONS
 from latent_controller.evaluation.report import markdown_report
 from latent_controller.evaluation.runner import make_env
 from latent_controller.evaluation.suite import evaluate
+from latent_controller.file_checks import cli_main
 
 
 def _load_controller(character: str, checkpoint: str | None):
@@ -33,6 +34,7 @@ def _load_controller(character: str, checkpoint: str | None):
     return load_pretrained(character), f"pretrained:{character}"
 
 
+@cli_main
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m latent_controller.evaluate",

@@ -266,7 +266,7 @@ def measure_throughput(env, policy: Policy, n_steps: int, seed: int = 0) -> dict
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
     u = env.unwrapped
-    nm = u.n_muscles
+    nm = u.action_space.shape[0]
     obs, _ = u.reset(seed=seed, options={"goal": {"speed": 1.0}})
     t_pol = 0.0
     t0 = time.perf_counter()

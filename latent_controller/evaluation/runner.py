@@ -28,12 +28,13 @@ def make_env(character: str, **kwargs: Any):
 
 
 def to_action(a: Any, n: int) -> np.ndarray:
-    """A policy's output (numpy or torch) as the env's flat float32 action of ``n`` muscles."""
+    """A policy's output (numpy or torch) as the env's flat float32 action of ``n`` values (one
+    per muscle; two per motor in a torque twin)."""
     if hasattr(a, "detach"):
         a = a.detach().cpu().numpy()
     a = np.asarray(a, dtype=np.float32).reshape(-1)
     if a.size != n:
-        raise ValueError(f"policy returned {a.size} values, the env has {n} muscles")
+        raise ValueError(f"policy returned {a.size} values, the env takes {n}")
     return a
 
 
@@ -115,7 +116,7 @@ class Runner:
             policy: Policy | None = None) -> bool:
         """Run ``n_steps`` control steps (``schedule``: step index -> goal set before that step).
         Returns False when the episode ended (fall or instability)."""
-        u, pol, nm = self.u, policy or self.policy, self.u.n_muscles
+        u, pol, nm = self.u, policy or self.policy, self.u.action_space.shape[0]
         for k in range(n_steps):
             if schedule and k in schedule:
                 self.set_goal(**schedule[k])
