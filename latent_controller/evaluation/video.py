@@ -6,11 +6,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from latent_controller.evaluation.config import EvalConfig
 from latent_controller.evaluation.runner import Policy, Runner, make_env, wrap_angle
+
+
+def mp4_writer(path: str | Path, fps: int, macro_block_size: int = 16) -> Any:
+    """An imageio MP4 writer (``append_data(frame)``; use it as a context manager). Frames whose
+    sides are not multiples of ``macro_block_size`` are resized to them (H.264 wants 16)."""
+    import imageio.v2 as imageio
+
+    return imageio.get_writer(str(path), fps=fps, macro_block_size=macro_block_size)
 
 
 def record_video(character: str, policy: Policy, out_dir: Path, cfg: EvalConfig, seed: int = 0) -> dict:
@@ -48,7 +57,9 @@ def record_video(character: str, policy: Policy, out_dir: Path, cfg: EvalConfig,
     out = {"frames": len(frames), "fps": fps}
     if not frames:
         return out
-    imageio.mimwrite(out_dir / "demo.mp4", frames, fps=fps, macro_block_size=16)
+    with mp4_writer(out_dir / "demo.mp4", fps) as w:
+        for f in frames:
+            w.append_data(f)
     step = 3
     imageio.mimwrite(out_dir / "demo.gif", [f[::2, ::2] for f in frames[::step]], duration=step / fps, loop=0)
     imageio.imwrite(out_dir / "demo.png", frames[min(len(frames) - 1, int(0.45 * len(frames)))])
