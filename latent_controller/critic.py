@@ -54,6 +54,18 @@ class CriticLearner:
         self.nets = TargetNetwork(ObjectiveCritic(layout.state_dim, layout.goal_dim, int(cfg["hidden"]),
                                                   int(cfg["layers"])).to(device), float(cfg["lr"]), "critic")
         self.critic, self.target, self.opt = self.nets.net, self.nets.target, self.nets.opt
+        self.fit_steps = 0  # update() calls so far: the warm-up and ramp of its weight count these
+
+    def weight_now(self) -> float:
+        """``critic.weight`` after the warm-up: 0 for the first ``warmup_iterations`` fits (the critic
+        learns from real windows before it steers the policy), then ramped in linearly over
+        ``ramp_iterations``."""
+        c = self.cfg
+        warm, ramp = int(c["warmup_iterations"]), int(c["ramp_iterations"])
+        done = self.fit_steps - warm
+        if done <= 0:
+            return 0.0
+        return float(c["weight"]) * (1.0 if ramp <= 0 else min(1.0, done / ramp))
 
     def q(self, sim_state: torch.Tensor, goal: torch.Tensor, target: bool = False) -> torch.Tensor:
         """``Q(s, g)`` in objective units (discounted sum of per-step costs)."""
@@ -109,14 +121,17 @@ class CriticLearner:
             for key, v in m.items():
                 sums[key] = sums.get(key, 0.0) + v / int(c["minibatches"])
         self.nets.polyak(float(c["tau"]))
+        self.fit_steps += 1
+        sums["weight"] = self.weight_now()
         return {f"critic/{k}": v for k, v in sums.items()}
 
     def terminal_cost(self, last_state: torch.Tensor, goal: torch.Tensor, horizon: int) -> torch.Tensor:
-        """``weight * gamma^T * Q(s_T, g) / T`` averaged over the batch (the critic gets no gradient)."""
-        return float(self.cfg["weight"]) * self.gamma ** horizon * self.q(last_state, goal).mean() / horizon
+        """``weight_now() * gamma^T * Q(s_T, g) / T`` averaged over the batch (the critic gets no gradient)."""
+        return self.weight_now() * self.gamma ** horizon * self.q(last_state, goal).mean() / horizon
 
     def state_dict(self) -> dict[str, Any]:
-        return self.nets.state_dict()
+        return {**self.nets.state_dict(), "fit_steps": self.fit_steps}
 
     def load_state_dict(self, d: Mapping[str, Any]) -> None:
         self.nets.load_state_dict(d)
+        self.fit_steps = int(d.get("fit_steps", 0))  # older files: the warm-up starts again

@@ -374,7 +374,7 @@ class Trainer:
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm")]
         keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end", "critic_end")]
-        keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm")]
+        keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm", "weight")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]
         keys += ["curriculum/speed_max", "curriculum/energy_factor", "curriculum/falls_ema", "skipped/value",
                  "skipped/critic"]

@@ -310,3 +310,27 @@ def test_probe_curriculum_widens_on_passing_probes_and_says_why(trainer):
         cfg["widen_on"] = old_rule
         cur.update(speed_max=0.5, energy_factor=0.0, falls_ema=math.nan)
         trainer._apply_curriculum()
+
+
+def test_critic_warms_up_at_weight_zero_then_ramps_in_and_resumes_its_count():
+    from latent_controller.critic import CriticLearner
+
+    buf, layout = _real_falls(seed=2, hi=0.4)
+    cfg = load_config(None)
+    weights = {k: v["weight"] for k, v in cfg["objective"]["terms"].items()}
+    cc = cfg["critic"] | {"hidden": 32, "layers": 2, "batch": 32, "minibatches": 1, "weight": 2.0,
+                          "warmup_iterations": 3, "ramp_iterations": 4}
+    learner = CriticLearner(layout, cc, weights, 0.95, 0.9, 10.0, torch.device("cpu"))
+    rng = np.random.default_rng(0)
+    i = buf.window_starts(1)
+    s, g = torch.from_numpy(buf.sim_state[i[:8]]), torch.from_numpy(buf.goal[i[:8]])
+    learner.observe(s, g)
+    seen = []
+    for _ in range(9):
+        seen.append(learner.update(buf, rng, weights, _plain_step)["critic/weight"])
+    assert seen == pytest.approx([0, 0, 0, 0.5, 1.0, 1.5, 2.0, 2.0, 2.0])
+    assert learner.terminal_cost(s, g, 12).item() != 0.0
+    fresh = CriticLearner(layout, cc, weights, 0.95, 0.9, 10.0, torch.device("cpu"))
+    assert fresh.terminal_cost(s, g, 12).item() == 0.0  # in its warm-up the critic does not steer the policy
+    fresh.load_state_dict(learner.state_dict())
+    assert fresh.fit_steps == 9 and fresh.weight_now() == 2.0

@@ -103,6 +103,9 @@ critic:                      # objective critic Q(s, g) ~ discounted per-step co
   tau: 0.01
   grad_clip: 1.0
   weight: 1.0
+  warmup_iterations: 0       # fits on real windows at weight 0 before it enters the loss (a fresh critic at
+                             # weight 1 lost the stand within 200 iterations: issue 16) ...
+  ramp_iterations: 0         # ... then its weight ramps 0 -> weight over this many iterations
 
 curriculum:                  # balance first: speed goals widen, energy weight ramps in, while it stays up
   enabled: true
