@@ -170,14 +170,23 @@ class LocomotionEnv(gym.Env):
         self._sample_rows = [tuple(memoryview(r) for r in rows)
                              for rows in zip(self._act_buf, self._len_buf, self._vel_buf)]
 
-    def _set_ctrl(self, action: Any) -> None:
-        """Check ``action`` (a ValueError changes nothing) and write it, clipped to [0, 1], to ctrl."""
+    def _checked_action(self, action: Any) -> np.ndarray:
+        """``action`` as float64 of the action shape, finite; else a ValueError naming the entry."""
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self._action_shape:
-            raise ValueError(f"action must have shape ({self.n_muscles},), got {a.shape}")
+            raise ValueError(f"action must have shape {self._action_shape}, got {a.shape}")
         if not a.dot(self._zero_action) == 0.0:  # NaN iff some entry is NaN/inf (0·inf = NaN)
             bad = np.flatnonzero(~np.isfinite(a))
-            raise ValueError(f"action contains NaN/inf at muscle index {bad.tolist()[:5]} ({self.model.actuator(int(bad[0])).name})")
+            raise ValueError(f"action contains NaN/inf at index {bad.tolist()[:5]} ({self._action_name(int(bad[0]))})")
+        return a
+
+    def _action_name(self, index: int) -> str:
+        """What action entry ``index`` drives (for error messages): the muscle's name."""
+        return self.model.actuator(index).name
+
+    def _set_ctrl(self, action: Any) -> None:
+        """Check ``action`` (a ValueError changes nothing) and write it, clipped to [0, 1], to ctrl."""
+        a = self._checked_action(action)
         ctrl = self._d_ctrl
         np.maximum(a, self._zero_action, out=ctrl)  # = clip(a, 0, 1): a is finite
         np.minimum(ctrl, self._one_action, out=ctrl)

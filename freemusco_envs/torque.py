@@ -98,14 +98,13 @@ class TorqueLocomotionEnv(LocomotionEnv):
         self._mv_samples = (memoryview(d.actuator_force), memoryview(d.actuator_velocity))
         self._sample_rows = [(memoryview(t), memoryview(w)) for t, w in zip(self._torque_buf, self._omega_buf)]
 
+    def _action_name(self, index: int) -> str:
+        """The joint of motor command ``index`` (u+ first, then u-)."""
+        return f"{self.motor_joints[index % self.n_motors]} {'+' if index < self.n_motors else '-'}"
+
     def _set_ctrl(self, action: Any) -> None:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self._action_shape:
-            raise ValueError(f"action must have shape {self._action_shape}, got {a.shape}")
-        if not a.dot(self._zero_action) == 0.0:  # NaN iff some entry is NaN/inf (0·inf = NaN)
-            bad = np.flatnonzero(~np.isfinite(a))
-            j = int(bad[0]) % self.n_motors
-            raise ValueError(f"action contains NaN/inf at index {bad.tolist()[:5]} ({self.motor_joints[j]})")
+        """Check ``action`` (a ValueError changes nothing), clip it to [0, 1] and map it to torques."""
+        a = self._checked_action(action)
         u = self._u
         np.maximum(a, self._zero_action, out=u)  # = clip(a, 0, 1): a is finite
         np.minimum(u, self._one_action, out=u)

@@ -48,10 +48,11 @@ BAD_GOALS = [
 ]
 
 
+@pytest.mark.parametrize("env_id", [HUMANOID, "FreeMusco/HumanoidTorque-v0"])
 @pytest.mark.parametrize("goal", BAD_GOALS, ids=["speed", "key", "nan", "joint", "list"])
-def test_rejected_reset_goal_on_first_reset(goal):
-    """The issue's repro: the very first reset is the rejected one."""
-    e = gym.make(HUMANOID)
+def test_rejected_reset_goal_on_first_reset(goal, env_id):
+    """The issue's repro: the very first reset is the rejected one (muscle and torque envs)."""
+    e = gym.make(env_id)
     with pytest.raises(ValueError):
         e.reset(options={"goal": goal})
     ten_steps(e)

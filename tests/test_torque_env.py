@@ -15,7 +15,7 @@ import freemusco_envs  # noqa: F401  (registers the ids)
 from freemusco_envs.characters import build_model, load_character
 from freemusco_envs.characters.torque_limits import FALLBACK_FRACTION, MIN_TORQUE, limits_from_moments
 from freemusco_envs.motor_energy import MotorEnergyModel
-from tests.test_env_reliability import BAD_GOALS, assert_same, snapshot, ten_steps
+from tests.test_env_reliability import assert_same, snapshot, ten_steps
 
 TORQUE = "FreeMusco/HumanoidTorque-v0"
 SMALL = {"hidden": 32, "latent_dim": 8, "gate_hidden": 16}
@@ -199,15 +199,7 @@ def test_fallback_for_dofs_without_muscles():
 
 
 # ---------------------------------------------------------------------------- bad input
-@pytest.mark.parametrize("goal", BAD_GOALS, ids=["speed", "key", "nan", "joint", "list"])
-def test_rejected_reset_goal(goal):
-    e = gym.make(TORQUE)
-    with pytest.raises(ValueError):
-        e.reset(options={"goal": goal})
-    ten_steps(e)
-    e.close()
-
-
+# (a rejected reset goal: test_env_reliability.py runs its goal checks on this id too)
 @pytest.mark.filterwarnings("ignore:invalid value encountered")  # 0·inf in the finiteness check
 def test_rejected_action_leaves_env_usable():
     e = gym.make(TORQUE)
