@@ -131,6 +131,17 @@ def normalize_latent(z: torch.Tensor, eps: float = 1e-6) -> torch.Tensor:
     return z / z.norm(dim=-1, keepdim=True).clamp_min(eps)
 
 
+def autocast_dtype(device_type: str) -> torch.dtype | None:
+    """The dtype of the autocast region active for ``device_type`` (``"cpu"``, ``"cuda"``), or None."""
+    try:
+        on = torch.is_autocast_enabled(device_type)
+    except TypeError:  # torch < 2.4: per-backend functions only
+        if device_type == "cpu":
+            return torch.get_autocast_cpu_dtype() if torch.is_autocast_cpu_enabled() else None
+        return torch.get_autocast_gpu_dtype() if torch.is_autocast_enabled() else None
+    return torch.get_autocast_dtype(device_type) if on else None
+
+
 class ExpertLayer(nn.Module):
     """``n_experts`` parallel linear layers evaluated with one matmul, blended by gate weights."""
 
@@ -143,8 +154,20 @@ class ExpertLayer(nn.Module):
 
     def forward(self, x: torch.Tensor, gate: torch.Tensor) -> torch.Tensor:
         # x (..., in), gate (..., E) -> (..., out) = sum_e gate_e (W_e x + b_e)
+        if autocast_dtype(x.device.type) is not None:
+            return self._blend_low_precision(x, gate)
         h = (x @ self.weight).unflatten(-1, (self.n_experts, self.out_dim)) + self.bias
         return (gate.unsqueeze(-1) * h).sum(-2)
+
+    def _blend_low_precision(self, x: torch.Tensor, gate: torch.Tensor) -> torch.Tensor:
+        """The same sum under autocast, with the blend as a batched matmul: ``h + bias`` in float32
+        would promote the (B, E, out) tensor back to float32 and cost three passes over it (add,
+        multiply, sum) plus casts; ``bmm`` reads it once and everything stays in bfloat16."""
+        lead = x.shape[:-1]
+        h = (x @ self.weight).reshape(-1, self.n_experts, self.out_dim)
+        g = gate.reshape(-1, 1, self.n_experts)
+        y = torch.bmm(g, h).squeeze(-2) + g.squeeze(-2) @ self.bias
+        return y.reshape(*lead, self.out_dim)
 
 
 class MoEDecoder(nn.Module):
@@ -176,6 +199,11 @@ class MoEDecoder(nn.Module):
 
     def forward(self, state_n: torch.Tensor, z_unit: torch.Tensor) -> torch.Tensor:
         """``state_n``: normalised state features; ``z_unit``: latent already on the unit sphere."""
+        dtype = autocast_dtype(state_n.device.type)
+        if dtype is not None:
+            # cast the inputs once: a float32 z in every cat would promote each layer's input back
+            # to float32, and the next matmul would cast it down again
+            state_n, z_unit = state_n.to(dtype), z_unit.to(dtype)
         gate = torch.softmax(self.gate(torch.cat([state_n, z_unit], -1)), dim=-1)
         h = state_n
         for layer in self.layers:

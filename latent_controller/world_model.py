@@ -73,6 +73,70 @@ def _smoothstep5(x: torch.Tensor) -> torch.Tensor:
     return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 
 
+def _hard_substeps(act: torch.Tensor, u: torch.Tensor, tau_act: torch.Tensor, tau_deact: torch.Tensor,
+                   lo: torch.Tensor, hi: torch.Tensor, timestep: float, substeps: int,
+                   jacobians: tuple[list, list] | None = None) -> torch.Tensor:
+    """Hard-switch muscle activation substeps (:class:`MuscleActivation`), values as
+    ``act <- clamp(act + dt (u - act) / tau, lo, hi)`` with ``tau = where(d > 0, tau_act g,
+    tau_deact / g)``, written without ``where`` and comparisons: those run as scalar loops on the
+    CPU (~150 us for a (512, 72) ``where`` against ~5 us for a multiply), so ``where(d > 0, a, b)``
+    is the exact ``lerp(b, a, [d > 0])`` and masks come from ``sign``. With ``jacobians`` (two
+    lists) the diagonal Jacobians ``d act'/d act`` and ``d act'/d u`` of every substep, as
+    autograd would give them (1/2 at a tie with a bound), are appended there."""
+    in_unit = jacobians is not None and bool((lo >= 0).all() and (hi <= 1).all())  # act stays in [0, 1]
+    tau_act, tau_deact, lo, hi = (t.expand_as(act).contiguous() for t in (tau_act, tau_deact, lo, hi))  # same-shape ops
+    if jacobians is not None:
+        jac_act, jac_u = jacobians
+        ta15, ntd15 = 1.5 * tau_act, -1.5 * tau_deact
+    for k in range(substeps):
+        c = act.clamp(0.0, 1.0)
+        g = 0.5 + 1.5 * c
+        d = u - act
+        up = d.sign().clamp_(min=0.0)  # 1 where d > 0, else 0
+        tau = torch.lerp(tau_deact / g, tau_act * g, up)  # exact at weights 0 and 1
+        step = timestep * d / tau
+        y = act + step
+        lower = torch.minimum(y, hi)
+        new = torch.maximum(lower, lo)
+        if jacobians is not None:
+            # tau(act) = tau_act g up, tau_deact / g down; g' = 1.5 where the clamp passes (inclusive)
+            dtau = torch.lerp(ntd15 / (g * g), ta15, up)
+            if k == 0 or not in_unit:
+                dtau.mul_((c - act).sign_().abs_().neg_().add_(1.0))
+            ju = tau.reciprocal().mul_(timestep)
+            # minimum/maximum pass 1 inside, 1/2 at a tie, 0 beyond: (1 + sign)(1 + sign) / 4
+            mask = torch.sign(hi - y).add_(1.0).mul_(torch.sign(lower - lo).add_(1.0)).mul_(0.25)
+            jac_act.append((1.0 - ju).sub_(step.div_(tau).mul_(dtau)).mul_(mask))
+            jac_u.append(ju.mul_(mask))
+        act = new
+    return act
+
+
+class _HardMuscleSteps(torch.autograd.Function):
+    """:func:`_hard_substeps` with hand-written derivatives. Autograd of the loop would record
+    ~13 element-wise ops per substep and replay ~25 in backward (several ``where``/``masked_fill``)
+    for 15 substeps per control step of every policy rollout; here each substep stores its two
+    diagonal Jacobians and backward is 2 ops per substep."""
+
+    @staticmethod
+    def forward(ctx, act, u, tau_act, tau_deact, lo, hi, timestep: float, substeps: int):  # noqa: D102
+        jac_act, jac_u = [], []
+        out = _hard_substeps(act, u, tau_act, tau_deact, lo, hi, timestep, substeps, (jac_act, jac_u))
+        ctx.save_for_backward(*jac_act, *jac_u)
+        ctx.substeps = substeps
+        return out
+
+    @staticmethod
+    def backward(ctx, grad):  # noqa: D102
+        saved = ctx.saved_tensors
+        jac_act, jac_u = saved[: ctx.substeps], saved[ctx.substeps :]
+        grad_u = torch.zeros_like(grad)
+        for k in reversed(range(ctx.substeps)):
+            grad_u = grad_u.addcmul_(grad, jac_u[k])
+            grad = grad * jac_act[k]
+        return grad, grad_u, None, None, None, None, None, None
+
+
 class MuscleActivation(nn.Module):
     """MuJoCo muscle activation dynamics (``mju_muscleDynamics``) over one control step:
     ``substeps`` explicit Euler steps of ``timestep`` with the excitation held constant, each
@@ -104,13 +168,11 @@ class MuscleActivation(nn.Module):
 
     def forward(self, act: torch.Tensor, ctrl: torch.Tensor) -> torch.Tensor:
         u = ctrl.clamp(0.0, 1.0)
+        if self.all_hard and torch.is_grad_enabled() and (act.requires_grad or u.requires_grad) and act.shape == u.shape:
+            return _HardMuscleSteps.apply(act, u, self.tau_act, self.tau_deact, self.lo, self.hi,
+                                          self.timestep, self.substeps)
         if self.all_hard:  # the common case (no smoothing): fewer ops
-            for _ in range(self.substeps):
-                g = 0.5 + 1.5 * act.clamp(0.0, 1.0)
-                d = u - act
-                tau = torch.where(d > 0, self.tau_act * g, self.tau_deact / g)
-                act = torch.maximum(torch.minimum(act + self.timestep * d / tau, self.hi), self.lo)
-            return act
+            return _hard_substeps(act, u, self.tau_act, self.tau_deact, self.lo, self.hi, self.timestep, self.substeps)
         hard = self.smooth < 1e-15
         for _ in range(self.substeps):
             a = act.clamp(0.0, 1.0)

@@ -86,3 +86,43 @@ def test_world_model_beats_no_change(recorded, activation):
         assert m1["err1_act"] < 1e-4
     else:
         assert m1["err1_act"] < m0["err1_act"]
+
+
+def _reference_muscle_steps(m: MuscleActivation, act: torch.Tensor, ctrl: torch.Tensor) -> torch.Tensor:
+    """The plain hard-switch loop, differentiated by autograd."""
+    u = ctrl.clamp(0.0, 1.0)
+    for _ in range(m.substeps):
+        g = 0.5 + 1.5 * act.clamp(0.0, 1.0)
+        d = u - act
+        tau = torch.where(d > 0, m.tau_act * g, m.tau_deact / g)
+        act = torch.maximum(torch.minimum(act + m.timestep * d / tau, m.hi), m.lo)
+    return act
+
+
+@pytest.mark.parametrize("bounds", ["unit", "unlimited", "mixed"])
+def test_hard_activation_values_exact_and_gradient_matches_autograd(bounds):
+    """The where-free substeps give the loop's values bit for bit, and their hand-written
+    derivatives autograd's (including its 1/2 at a tie with a bound: act = u = 1)."""
+    torch.manual_seed(0)
+    n, B = 12, 64
+    lo, hi = {"unit": (0.0, 1.0), "unlimited": (0.0, 1.0), "mixed": (0.1, 0.9)}[bounds]
+    limited = torch.ones(n, dtype=torch.bool) if bounds != "unlimited" else torch.zeros(n, dtype=torch.bool)
+    if bounds == "mixed":
+        limited[::2] = False
+    m = MuscleActivation(torch.rand(n) * 0.02 + 0.005, torch.rand(n) * 0.05 + 0.02, torch.zeros(n), 0.002, 15,
+                         torch.full((n,), lo), torch.full((n,), hi), limited)
+    act0, ctrl0 = torch.rand(B, n) * 1.4 - 0.2, torch.rand(B, n) * 1.2 - 0.1
+    act0[:4], ctrl0[:4] = 1.0, 1.0  # ties with the upper bound
+    act0[4:8], ctrl0[4:8] = 0.0, 0.0
+    w = torch.randn(B, n)
+    with torch.no_grad():
+        assert torch.equal(m(act0, ctrl0), _reference_muscle_steps(m, act0, ctrl0))
+    out = []
+    for f in (m, lambda a, c: _reference_muscle_steps(m, a, c)):
+        a, c = act0.clone().requires_grad_(True), ctrl0.clone().requires_grad_(True)
+        y = f(a, c)
+        (y * w).sum().backward()
+        out.append((y.detach(), a.grad, c.grad))
+    assert torch.equal(out[0][0], out[1][0])
+    for i in (1, 2):
+        torch.testing.assert_close(out[0][i], out[1][i], rtol=1e-5, atol=1e-6)
