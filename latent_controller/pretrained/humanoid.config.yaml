@@ -4,11 +4,7 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-    goal_ranges:
-      speed:
-      - 0.0
-      - 2.0
-seed: 1
+seed: 0
 device: cpu
 torch_threads: 1
 bf16: false
@@ -25,7 +21,8 @@ networks:
   min_std: 0.01
   goal_min_std: 0.1
   latent_eps: 1.0e-06
-  initial_excitation: null
+  unit_prior: true
+  initial_excitation: 0.05
 world_model:
   hidden: 256
   layers: 4
@@ -39,7 +36,11 @@ world_model:
   activation: analytic
 policy:
   lr: 0.001
-  horizon: 24
+  horizon: 12
+  start_states:
+    min_steps_to_terminal: null
+    reset_share: 0.25
+    reset_pool: 256
   batch: 64
   minibatches: 2
   gamma: 0.95
@@ -53,7 +54,7 @@ policy:
 objective:
   terms:
     vel:
-      weight: 1.0
+      weight: 0.5
       form: averaged
     dir:
       weight: 0.5
@@ -62,7 +63,7 @@ objective:
       weight: 2.0
       form: step
     up:
-      weight: 0.5
+      weight: 2.0
       form: averaged
     pose:
       weight: 0.05
@@ -70,22 +71,61 @@ objective:
     energy:
       weight: 0.1
       form: step
+  height_target_fraction: 0.95
   action_l2: 0.001
   action_l1: 0.01
+value:
+  enabled: true
+  hidden: 256
+  layers: 3
+  lr: 0.001
+  gamma: 0.97
+  batch: 256
+  minibatches: 4
+  tau: 0.01
+  grad_clip: 1.0
+  weight_step: 2.0
+  weight_end: 2.0
+critic:
+  enabled: false
+  hidden: 256
+  layers: 3
+  lr: 0.001
+  nstep: 8
+  batch: 256
+  minibatches: 4
+  tau: 0.01
+  grad_clip: 1.0
+  weight: 1.0
+curriculum:
+  enabled: true
+  speed_start: 0.5
+  speed_step: 0.02
+  energy_step: 0.01
+  fall_threshold: 1000
+  ema: 0.05
+probe:
+  every_minutes: 5.0
+  episodes: 4
+  seconds: 10.0
+  walk_speed: 1.0
 goals:
   speed:
-  - 0.0
-  - 2.0
-  p_stand: 0.3
+  - 0
+  - 1.6
+  p_stand: 0.1
   direction_range: 3.14159
   p_independent_facing: 0.2
   energy: null
   p_rest_posture: 0.5
 collection:
   steps_per_iteration: 1024
+  collector: local
   num_envs: 8
   num_workers: 1
-  action_noise: 0.05
+  ray_address: null
+  overlap: false
+  action_noise: 0.02
   prior_prob: 0.4
   warmup_steps: 4096
 buffer:
@@ -94,4 +134,4 @@ logging:
   save_every_minutes: 5.0
   print_every: 10
   tensorboard: true
-  save_buffer: false
+  save_buffer: float16
