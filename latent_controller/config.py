@@ -95,6 +95,9 @@ def validate(cfg: Mapping[str, Any]) -> None:
             raise ConfigError(f"objective.terms.{name}.form must be one of {forms}, got '{term['form']}'")
     if cfg["world_model"]["activation"] not in ("analytic", "learned"):
         raise ConfigError(f"world_model.activation must be 'analytic' or 'learned', got '{cfg['world_model']['activation']}'")
+    clip = cfg["policy"]["state_grad_clip"]
+    if clip is not None and not (isinstance(clip, (int, float)) and clip > 0):
+        raise ConfigError(f"policy.state_grad_clip must be null or a number > 0, got {clip!r}")
     if cfg["curriculum"]["widen_on"] not in ("falls", "probe"):
         raise ConfigError(f"curriculum.widen_on must be 'falls' or 'probe', got {cfg['curriculum']['widen_on']!r}")
     if cfg["device"] not in ("cpu", "cuda") and not str(cfg["device"]).startswith("cuda:"):

@@ -39,6 +39,7 @@ from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector_factory import make_collector
 from latent_controller.controller import LatentController, env_metadata
 from latent_controller.critic import CriticLearner
+from latent_controller.gradients import clip_rows_backward
 from latent_controller.file_checks import BadFileError
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
 from latent_controller.probe import probe_keys, run_probe
@@ -287,16 +288,18 @@ class Trainer:
     def policy_rollout(self, start: torch.Tensor, goal: torch.Tensor, sample: bool) -> tuple[Trajectory, torch.Tensor]:
         """Differentiable rollout of the posterior+decoder through the world model."""
         T = int(self.config["policy"]["horizon"])
+        clip = self.config["policy"]["state_grad_clip"]
         s = start
         states, energies, actions, kls = [], [], [], []
         for _ in range(T):
             a, kl = self.controller.policy_step(sf.state_features(s, self.layout), sf.goal_features(s, goal, self.layout),
                                                 sample=sample)
             s, e = self.world_model(s, a)
-            states.append(s)
+            states.append(s)  # the step's own terms see the state unclipped ...
             energies.append(e)
             actions.append(a)
             kls.append(kl)
+            s = clip_rows_backward(s, clip)  # ... the gradient from later steps is clipped per sample
         return Trajectory(torch.stack(states), torch.stack(energies), torch.stack(actions)), torch.stack(kls)
 
     def current_weights(self) -> dict[str, float]:

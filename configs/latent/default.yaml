@@ -59,6 +59,8 @@ policy:
   minibatches: 2
   gamma: 0.95
   grad_clip: 1.0
+  state_grad_clip: null      # per-sample clip of the gradient flowing back into each rollout state from later
+                             # steps (null: off); the horizon-12 gradient is dominated by a few samples (log §5b)
   sample_latent: true        # z = mu + delta_mu + sigma * eps in the rollouts
   start_iteration: 5         # policy updates begin after this many world-model-only iterations
   kl:
