@@ -7,7 +7,9 @@
 
 Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-every-minutes`` and
 at the end, ``OUT/controller.pt`` (the controller alone) at the end, ``OUT/best.pt`` (the controller
-with the best in-MuJoCo probe score so far; probes run every ``probe.every_minutes``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+with the best in-MuJoCo probe score so far; probes run every ``probe.every_minutes``; with
+``logging.save_best_state`` also ``OUT/best_state.pt``, the training state at that point, for
+``--resume-from``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
 ``LatentController.load("OUT/latest.pt")`` loads the controller.
 """
@@ -214,6 +216,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                                                                      "iteration": trainer.iteration,
                                                                      "env_steps": trainer.env_steps,
                                                                      "elapsed_s": trainer.elapsed_s})
+                    if cfg["logging"]["save_best_state"]:  # resumable from the best point (--resume-from)
+                        trainer.save(str(out / "best_state.pt"))
                 if bar is None:
                     print(f"probe it {trainer.iteration}: stand {last['probe/stand_time_up']:.2f}s "
                           f"walk {last['probe/walk_time_up']:.2f}s (err {last['probe/walk_speed_error']:.2f}) "

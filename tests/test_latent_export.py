@@ -38,3 +38,10 @@ def test_export_best_by_probe(tmp_path):
     assert prov["source"] == "best.pt" and prov["iterations"] == 1 and prov["env_steps"] > 0
     assert "probe/stand_time_up" in prov["probe"]
     LatentController.load(tmp_path / "best_shipped.pt")
+    # the training state at the best probe resumes as a run of its own
+    import torch
+
+    state = torch.load(out / "best_state.pt", weights_only=True)
+    assert state["training"]["iteration"] == 1
+    summary = run(tmp_path / "from_best", "--iterations", "2", "--resume-from", str(out / "best_state.pt"))
+    assert summary["iteration"] == 2 and summary["iterations"] == 1

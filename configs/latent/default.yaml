@@ -160,5 +160,7 @@ logging:
   save_every_minutes: 5.0
   print_every: 10            # iterations between printed summaries (tqdm shows each)
   tensorboard: true
+  save_best_state: true      # with each new best probe, also OUT/best_state.pt: the whole training state there,
+                             # so a run can go on from its best point (every run so far forgot its stand again)
   save_buffer: float16       # replay buffer in latest.pt: false | true (float32) | float16 (half the size);
                              # a resume that refills the buffer by warm-up loses what the run learned
