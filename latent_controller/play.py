@@ -1,13 +1,13 @@
 """Command line: the live playground, a character and its controller under your keys.
 
     python -m latent_controller.play --character humanoid            # a window, in real time
-    python -m latent_controller.play --checkpoint checkpoints/in_progress/humanoid_best.pt
+    python -m latent_controller.play --checkpoint runs/humanoid/best.pt
     python -m latent_controller.play --character humanoid --record out.mp4 --script keys.yaml --seconds 10
 
 Without ``--checkpoint`` the shipped controller of the character is used
-(``latent_controller.load_pretrained``). No controller walks yet; the best standing one is
-``checkpoints/in_progress/humanoid_best.pt`` (it stood 7-10 s from reset in 4 tries, where the
-shipped ``humanoid.pt`` falls after ~1.4 s; a fall resets the character).
+(``latent_controller.load_pretrained``). No controller walks yet: the shipped ``humanoid.pt``
+stands (9/10 episodes the full 10 s from reset) and stands still whatever speed is asked; a fall
+resets the character.
 
 Keys: R reset, SPACE pause, Q / Z / E low / medium / high speed (the same key again: stand),
 LEFT / RIGHT turn the travel direction, O / L energy down / up, B rest posture, N a recorded goal

@@ -115,6 +115,8 @@ class RayCollector:
     ``address``: where to find Ray when it is not initialised yet (``None``: ``RAY_ADDRESS`` or a
     new local Ray; ``"auto"``: the cluster this node belongs to); the collector then shuts Ray
     down in :meth:`close`. ``rng`` seeds restarted workers (the trainer checkpoints its state).
+    ``timeout_s`` bounds a collection before its worker counts as hung; ``startup_timeout_s`` bounds
+    the first start of the actors.
     """
 
     def __init__(
@@ -129,6 +131,7 @@ class RayCollector:
         prefetch_steps: int | None = None,
         timeout_s: float | None = 600.0,
         max_restarts: int = 3,
+        startup_timeout_s: float | None = 600.0,
     ) -> None:
         if not isinstance(num_workers, int) or num_workers < 1:
             raise ValueError(f"num_workers must be a positive integer, got {num_workers!r}")
@@ -152,14 +155,16 @@ class RayCollector:
         self._overlap = bool(overlap)
         self._prefetch_steps = prefetch_steps
         self._timeout_s = timeout_s
+        self._startup_timeout_s = startup_timeout_s
         self._max_restarts = int(max_restarts)
         self._env_attrs: dict[str, Any] = {}
         self._attr_calls: list[tuple[int, Any, Any]] = []  # (worker, actor, ref) not yet confirmed
         self._version = 0
         self._inflight: _Batch | None = None
         self.actors = [self._spawn(seed + k * WORKER_SEED_STRIDE) for k in range(num_workers)]
-        try:  # start-up errors (a wrong env id, a missing package on a node) surface here, named
-            ray.get([a.pid.remote() for a in self.actors], timeout=timeout_s)
+        try:  # start-up errors (a wrong env id, a missing package on a node) surface here, named;
+            # on its own clock: a loaded machine can take over a minute to import and build the envs
+            ray.get([a.pid.remote() for a in self.actors], timeout=startup_timeout_s)
         except Exception as err:
             self.close()
             raise RuntimeError(f"Ray collector workers failed to start: {err}") from err
@@ -176,6 +181,10 @@ class RayCollector:
             pass
         self.actors[k] = self._spawn(int(self.rng.integers(2**31 - 1)))
         self.restarts += 1
+        try:  # its start-up is not collection time: a fresh actor imports and builds its envs first
+            ray.get(self.actors[k].pid.remote(), timeout=self._startup_timeout_s)
+        except Exception:  # one that cannot start fails its next task and is retried like any fault
+            pass
 
     def _settle_attrs(self) -> None:
         """Confirm the queued ``set_env_attr`` calls; an actor found dead is restarted (with the attrs)."""
@@ -201,11 +210,14 @@ class RayCollector:
         deadline = None if self._timeout_s is None else time.monotonic() + self._timeout_s
 
         def retry(k: int, why: object) -> None:
+            nonlocal deadline
             tries[k] += 1
             if tries[k] > self._max_restarts:
                 raise RuntimeError(f"Ray collector worker {k} failed {tries[k]} times in one collect; last: {why}")
             self._restart(k)
             pending[self.actors[k].collect.remote(batch.payload, batch.version, batch.share)] = k
+            if deadline is not None:  # the restarted share gets the full time again
+                deadline = time.monotonic() + self._timeout_s
 
         while pending:
             left = None if deadline is None else max(0.0, deadline - time.monotonic())

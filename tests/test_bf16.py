@@ -21,7 +21,6 @@ import torch
 
 from latent_controller import state_features as sf
 from latent_controller.config import load_config
-from latent_controller.file_checks import BadFileError
 from latent_controller.networks import ExpertLayer
 from latent_controller.trainer import Trainer
 
@@ -83,16 +82,14 @@ def test_policy_gradient_direction_agrees(trainer):
 @pytest.fixture(scope="module")
 def trained():
     """A trainer resumed from the committed humanoid run (read only), horizon 4."""
-    if not CHECKPOINT.exists():
-        pytest.skip(f"no {CHECKPOINT.relative_to(ROOT)}")
     t = Trainer(load_config(CFG, {"policy.batch": 512, "policy.horizon": 4, "policy.minibatches": 1,
                                   "policy.grad_clip": 0.0, "policy.start_states.reset_pool": 8,
                                   "collection.num_envs": 2}))
     try:
-        t.load(str(CHECKPOINT))
-    except BadFileError as e:  # written with another network config than humanoid.yaml's
+        t.load(str(CHECKPOINT))  # the committed run must resume with humanoid.yaml's networks
+    except BaseException:
         t.close()
-        pytest.skip(str(e))
+        raise
     yield t
     t.close()
 
