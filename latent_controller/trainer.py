@@ -66,6 +66,7 @@ class Trainer:
         if device is not None:
             cfg["device"] = device
         limit_threads(int(cfg["torch_threads"]))
+        torch.set_flush_denormal(bool(cfg["flush_denormal"]))  # denormals cost ~100x per op on this CPU
         seed = int(cfg["seed"])
         seed_everything(seed)
         self.rng = np.random.default_rng(seed)

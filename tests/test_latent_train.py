@@ -165,3 +165,19 @@ def test_compact_resumable_copy_continues_the_run(tmp_path):
     assert cont["env_steps"] > full["env_steps"] and cont["value"] is not None
     # the run went on with its own (tiny) config, read from the checkpoint
     assert (tmp_path / "cont" / "config.yaml").read_text().count("hidden: 16") >= 2
+
+
+def test_trainer_flushes_denormals_as_configured():
+    from latent_controller.config import load_config
+    from latent_controller.trainer import Trainer
+    from tests.test_balance import TINY
+
+    tiny = 1e-40  # a float32 denormal
+    for flush in (False, True):
+        t = Trainer(load_config("configs/latent/humanoid.yaml", TINY | {"flush_denormal": flush}))
+        try:
+            kept = float(torch.tensor([tiny], dtype=torch.float32)[0])
+            assert (kept == 0.0) == flush
+        finally:
+            t.close()
+    torch.set_flush_denormal(False)

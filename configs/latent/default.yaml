@@ -14,6 +14,8 @@ seed: 0
 device: cpu                  # cpu | cuda
 torch_threads: 1             # intra-op threads per process (numpy's OpenBLAS is limited too)
 bf16: false                  # bfloat16 autocast for the network updates (MLPs only; geometry fp32)
+flush_denormal: true         # flush float32 denormals to zero: on a trained checkpoint they made the fp32 policy
+                             # step 10x slower (13.6 s vs 1.35 s per batch-512 minibatch, one core)
 
 networks:                    # prior, posterior, decoder
   latent_dim: 64
