@@ -235,9 +235,7 @@ class LatentController(nn.Module):
             self._latent_rng = np.random.default_rng(seed)
 
     def _noise(self, batch: int) -> np.ndarray | None:
-        if self.latent_noise <= 0:
-            return None
-        return (self.latent_noise * self._latent_rng.standard_normal((batch, self.latent_dim))).astype(np.float32)
+        return draw_latent_noise(self._latent_rng, self.latent_noise, batch, self.latent_dim)
 
     def check_env(self, env: Any) -> None:
         """Raise ``ValueError`` naming the first mismatch between this controller and ``env``; for a
@@ -435,6 +433,14 @@ class LatentController(nn.Module):
                                      "not a training checkpoint")
         ctrl.source = str(path)
         return data, ctrl
+
+
+def draw_latent_noise(rng: np.random.Generator, noise: float, batch: int, dim: int) -> np.ndarray | None:
+    """The run-time latent noise of one call, ``noise * eps`` of shape (batch, dim), float32; None
+    for the mean latent. The one place it is drawn, so a probe can replay an episode's draws."""
+    if noise <= 0:
+        return None
+    return (noise * rng.standard_normal((batch, dim))).astype(np.float32)
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> None:

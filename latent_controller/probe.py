@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from latent_controller import state_features as sf
-from latent_controller.controller import LatentController
+from latent_controller.controller import LatentController, draw_latent_noise
 from latent_controller.world_model import WorldModel
 
 SETTLE_S = 2.0  # speed error is measured after this much time
@@ -89,8 +89,8 @@ def episode_noise(ctrl: LatentController, seeds: list[int], T: int) -> np.ndarra
     if ctrl.latent_noise <= 0:
         return None
     rngs = [np.random.default_rng(s) for s in seeds]
-    return np.stack([np.stack([ctrl.latent_noise * r.standard_normal((1, ctrl.latent_dim))[0] for r in rngs])
-                     for _ in range(T)]).astype(np.float32)
+    return np.stack([np.concatenate([draw_latent_noise(r, ctrl.latent_noise, 1, ctrl.latent_dim) for r in rngs])
+                     for _ in range(T)])
 
 
 @torch.no_grad()
