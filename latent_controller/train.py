@@ -42,6 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume-from", default=None, metavar="CKPT",
                    help="continue the run saved in CKPT (e.g. a committed compact copy from "
                         "latent_controller.resumable) into OUT; its own config unless --config is given")
+    p.add_argument("--init-controller", default=None, metavar="CTRL",
+                   help="start the policy from this controller file (a best.pt or a shipped one) and keep the "
+                        "world model, value and buffer of the run (--resume-from); the policy optimiser starts fresh")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--device", default=None, help="cpu | cuda")
     p.add_argument("--num-workers", type=int, default=None,
@@ -138,6 +141,11 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         overrides["logging.save_every_minutes"] = args.save_every_minutes
     if args.resume and args.resume_from:
         raise SystemExit("give either --resume (OUT/latest.pt) or --resume-from CKPT, not both")
+    if args.resume and args.init_controller:
+        raise SystemExit("--init-controller starts a new OUT (with --resume-from or from scratch); "
+                         "a run continued with --resume already holds the controller it adopted")
+    if args.init_controller is not None:
+        check_torch_file(args.init_controller, "controller checkpoint")
     if args.resume_from is not None:
         check_torch_file(args.resume_from, "training checkpoint")  # a text file, a truncated copy: one line now
         if ckpt.exists():
@@ -160,9 +168,12 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
 
     out.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg)
-    if args.resume or args.resume_from:
+    if args.resume or args.resume_from or args.init_controller:
         try:
-            trainer.load(str(args.resume_from or ckpt))
+            if args.resume or args.resume_from:
+                trainer.load(str(args.resume_from or ckpt))
+            if args.init_controller:
+                trainer.adopt_controller(args.init_controller)
         except BaseException:
             trainer.close()  # e.g. a checkpoint of another character: leave no worker processes behind
             raise

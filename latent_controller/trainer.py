@@ -474,13 +474,7 @@ class Trainer:
         ``collection.warmup_steps``; the envs restart from reset."""
         # a bad file (text, truncated, another format version, no training state): one BadFileError line
         data, ctrl = LatentController.read_checkpoint(path, training=True, map_location=self.device)  # data on the CPU
-        for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
-            if ctrl.meta.get(key) != self.meta.get(key):
-                raise BadFileError(path, f"cannot resume from it: its {key} is {ctrl.meta.get(key)!r}, "
-                                         f"this run's env has {self.meta.get(key)!r}")
-        if ctrl.network_config != self.controller.network_config:
-            raise BadFileError(path, f"cannot resume from it: network config differs "
-                                     f"({ctrl.network_config} vs {self.controller.network_config})")
+        self._check_compatible(path, ctrl, "resume from it")
         tr = data["training"]
         version = tr.get("format_version", 1)
         if not isinstance(version, int) or version > TRAIN_FORMAT_VERSION:  # written by newer code; older ones load as before
@@ -517,6 +511,29 @@ class Trainer:
         if buf is not None and buf["sim_state"].shape[1:] == self.buffer.sim_state.shape[1:] \
                 and buf["sim_state"].shape[0] <= self.buffer.capacity:
             self.buffer.load_state_dict({k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in tr["buffer"].items()})
+        self.controller.train()
+
+    def _check_compatible(self, path: str, ctrl: LatentController, what: str) -> None:
+        for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
+            if ctrl.meta.get(key) != self.meta.get(key):
+                raise BadFileError(path, f"cannot {what}: its {key} is {ctrl.meta.get(key)!r}, "
+                                         f"this run's env has {self.meta.get(key)!r}")
+        if ctrl.network_config != self.controller.network_config:
+            raise BadFileError(path, f"cannot {what}: network config differs "
+                                     f"({ctrl.network_config} vs {self.controller.network_config})")
+
+    def adopt_controller(self, path: str) -> None:
+        """Start the policy from the controller in ``path`` (any controller file of this character,
+        e.g. a run's probe-best or a shipped one): its networks and normalisers replace the run's,
+        which keeps its world model, value, critic, buffer and curriculum. The policy optimiser
+        starts fresh (its moments belong to the replaced networks) and the best probe is forgotten,
+        so the next probe writes ``best.pt`` for the adopted controller."""
+        data, ctrl = LatentController.read_checkpoint(path, map_location=self.device)
+        self._check_compatible(path, ctrl, "start the policy from it")
+        self.controller.load_state_dict(data["networks"])
+        self.opt_policy = torch.optim.RAdam([p for n, p in self.controller.named_parameters()],
+                                            lr=float(self.config["policy"]["lr"]))
+        self.best_probe_score = -math.inf
         self.controller.train()
 
     def close(self) -> None:

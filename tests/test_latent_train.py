@@ -181,3 +181,45 @@ def test_trainer_flushes_denormals_as_configured():
         finally:
             t.close()
     torch.set_flush_denormal(False)
+
+
+def test_init_controller_grafts_a_policy_onto_a_run(tmp_path, capsys):
+    from latent_controller.trainer import Trainer
+
+    run(tmp_path / "a", "--iterations", "2", "--seed", "1")
+    run(tmp_path / "b", "--iterations", "2", "--seed", "2")
+    a = torch.load(tmp_path / "a" / "latest.pt", weights_only=True)
+    b_nets = torch.load(tmp_path / "b" / "controller.pt", weights_only=True)["networks"]
+    assert not all(torch.equal(a["networks"][k], b_nets[k]) for k in b_nets)
+
+    # what the graft holds before it trains: B's policy on A's world model, value and curriculum
+    from latent_controller.config import parse_set
+
+    cfg = load_config(CFG, parse_set(TINY))
+    t = Trainer(cfg)
+    try:
+        t.load(str(tmp_path / "a" / "latest.pt"))
+        t.best_probe_score = 5.0
+        t.adopt_controller(str(tmp_path / "b" / "controller.pt"))
+        assert all(torch.equal(v, b_nets[k]) for k, v in t.controller.state_dict().items())
+        assert all(torch.equal(v, a["training"]["world_model"][k]) for k, v in t.world_model.state_dict().items())
+        assert t.iteration == 2 and t.opt_policy.state == {} and t.best_probe_score == float("-inf")
+    finally:
+        t.close()
+
+    summary = main(["--out", str(tmp_path / "g"), "--resume-from", str(tmp_path / "a" / "latest.pt"),
+                    "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
+    assert summary["iteration"] == 3 and _opt_steps(tmp_path / "g" / "latest.pt") == 2  # a fresh optimiser
+
+    # a continued run cannot adopt again; another character's controller or a text file: one line, exit 2
+    with pytest.raises(SystemExit, match="--init-controller"):
+        main(["--out", str(tmp_path / "g"), "--resume", "--init-controller", str(tmp_path / "b" / "controller.pt")])
+    text = tmp_path / "notes.pt"
+    text.write_text("not a controller")
+    for bad, what in ((str(ROOT / "latent_controller/pretrained/chimanoid.pt"), "character"), (str(text), "notes.pt")):
+        with pytest.raises(SystemExit) as e:
+            main(["--out", str(tmp_path / "h"), "--resume-from", str(tmp_path / "a" / "latest.pt"),
+                  "--init-controller", bad, "--iterations", "3", "--no-progress"])
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert what in err and "Traceback" not in err
