@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "latent_controller.resumable) into OUT; its own config unless --config is given")
     p.add_argument("--init-controller", default=None, metavar="CTRL",
                    help="start the policy from this controller file (a best.pt or a shipped one) and keep the "
-                        "world model, value and buffer of the run (--resume-from); the policy optimiser starts fresh")
+                        "world model, value and buffer of the run (--resume-from); the policy optimiser starts fresh "
+                        "and --seed, if given, reseeds the run")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--device", default=None, help="cpu | cuda")
     p.add_argument("--num-workers", type=int, default=None,
@@ -174,6 +175,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 trainer.load(str(args.resume_from or ckpt))
             if args.init_controller:
                 trainer.adopt_controller(args.init_controller)
+                if args.seed is not None:
+                    trainer.reseed(args.seed)  # a new run from the graft: --seed picks its random streams
         except BaseException:
             trainer.close()  # e.g. a checkpoint of another character: leave no worker processes behind
             raise

@@ -536,6 +536,13 @@ class Trainer:
         self.best_probe_score = -math.inf
         self.controller.train()
 
+    def reseed(self, seed: int) -> None:
+        """New random streams for the trainer and the collector (a grafted run's second seed; a
+        resume restores the saved ones)."""
+        seed_everything(seed)
+        self.rng = np.random.default_rng(seed)
+        self.collector.rng = np.random.default_rng([seed, 1])
+
     def close(self) -> None:
         self.collector.close()
         if self._probe_env is not None:

@@ -210,6 +210,14 @@ def test_init_controller_grafts_a_policy_onto_a_run(tmp_path, capsys):
     summary = main(["--out", str(tmp_path / "g"), "--resume-from", str(tmp_path / "a" / "latest.pt"),
                     "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
     assert summary["iteration"] == 3 and _opt_steps(tmp_path / "g" / "latest.pt") == 2  # a fresh optimiser
+    # --seed on a graft: another run (the restored random streams of A otherwise)
+    other = main(["--out", str(tmp_path / "g2"), "--resume-from", str(tmp_path / "a" / "latest.pt"), "--seed", "9",
+                  "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
+    same = main(["--out", str(tmp_path / "g3"), "--resume-from", str(tmp_path / "a" / "latest.pt"),
+                 "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
+    nets = [r["controller"].state_dict() for r in (summary, same, other)]
+    assert all(torch.equal(nets[0][k], nets[1][k]) for k in nets[0])
+    assert not all(torch.equal(nets[0][k], nets[2][k]) for k in nets[0])
 
     # a continued run cannot adopt again; another character's controller or a text file: one line, exit 2
     with pytest.raises(SystemExit, match="--init-controller"):
