@@ -518,7 +518,9 @@ class Trainer:
             if ctrl.meta.get(key) != self.meta.get(key):
                 raise BadFileError(path, f"cannot {what}: its {key} is {ctrl.meta.get(key)!r}, "
                                          f"this run's env has {self.meta.get(key)!r}")
-        if ctrl.network_config != self.controller.network_config:
+        # sigma (the sampling noise) is no part of the networks: a run may change it on resume
+        theirs, ours = ({k: v for k, v in c.network_config.items() if k != "sigma"} for c in (ctrl, self.controller))
+        if theirs != ours:
             raise BadFileError(path, f"cannot {what}: network config differs "
                                      f"({ctrl.network_config} vs {self.controller.network_config})")
 

@@ -210,6 +210,10 @@ def test_init_controller_grafts_a_policy_onto_a_run(tmp_path, capsys):
     summary = main(["--out", str(tmp_path / "g"), "--resume-from", str(tmp_path / "a" / "latest.pt"),
                     "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
     assert summary["iteration"] == 3 and _opt_steps(tmp_path / "g" / "latest.pt") == 2  # a fresh optimiser
+    # the sampling noise may change on resume (it is no part of the networks); the new one is kept
+    s = main(["--out", str(tmp_path / "gs"), "--resume-from", str(tmp_path / "a" / "latest.pt"), "--set", "networks.sigma=0.05",
+              "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
+    assert s["controller"].sigma == 0.05 and LatentController.load(tmp_path / "gs" / "latest.pt").latent_noise == 0.05
     # --seed on a graft: another run (the restored random streams of A otherwise)
     other = main(["--out", str(tmp_path / "g2"), "--resume-from", str(tmp_path / "a" / "latest.pt"), "--seed", "9",
                   "--init-controller", str(tmp_path / "b" / "controller.pt"), "--iterations", "3", "--no-progress"])
