@@ -284,6 +284,16 @@ class LatentController(nn.Module):
         return a.float(), kl_divergence(dmu.float(), self.sigma)
 
     @torch.no_grad()
+    def latent_effect(self, state_f: torch.Tensor, generator: torch.Generator | None = None) -> float:
+        """How much the latent moves the decoder at states ``state_f``: mean |a(s, z1) - a(s, z2)|
+        for two random unit latents per state over mean |a(s, z1)|. Near 0, the decoder ignores z,
+        so neither the goal nor a task's latent can steer the character."""
+        s = self.state_norm(state_f)
+        z = torch.randn((2, *s.shape[:-1], self.latent_dim), generator=generator).to(s)
+        a1, a2 = (self.decoder(s, normalize_latent(zi, self.latent_eps)).float() for zi in z)
+        return float((a1 - a2).abs().mean() / a1.abs().mean().clamp_min(1e-8))
+
+    @torch.no_grad()
     def explore(self, state_f: torch.Tensor, goal_f: torch.Tensor, use_prior: torch.Tensor) -> torch.Tensor:
         """Stochastic excitations for collection: ``z ~ p(z|s)`` where ``use_prior`` else ``q(z|s,g)``."""
         s, g = self.normalize_inputs(state_f, goal_f)

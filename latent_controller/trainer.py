@@ -357,8 +357,11 @@ class Trainer:
                                                                sf.goal_features(start, goal, self.layout))
                     prior_norm = float(self.controller.prior(sn).norm(dim=-1).mean())
                     offset_norm = float(self.controller.posterior(sn, gn_).norm(dim=-1).mean())
+                    latent_effect = self.controller.latent_effect(sf.state_features(start, self.layout),
+                                                                  torch.Generator().manual_seed(self.iteration))
                 m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach()),
-                     "grad_norm": gn, "prior_norm": prior_norm, "offset_norm": offset_norm}
+                     "grad_norm": gn, "prior_norm": prior_norm, "offset_norm": offset_norm,
+                     "latent_effect": latent_effect}
                 m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
                 for key, v in m.items():
                     sums[key] = sums.get(key, 0.0) + v / n
@@ -376,7 +379,8 @@ class Trainer:
                                           "episode_length", "speed_error", "energy", "unstable",
                                           "policy_lag", "worker_restarts")]  # the last two: Ray only
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
-        keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm")]
+        keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm",
+                                                   "latent_effect")]
         keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end", "critic_end")]
         keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm", "weight")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]

@@ -144,3 +144,21 @@ def test_act_speed_single_obs():
     rate = n / (time.perf_counter() - t)
     print(f"act(): {rate:.0f} calls/s")
     assert rate > 300
+
+
+def test_latent_effect_is_zero_only_for_a_decoder_that_ignores_z():
+    c = _ctrl()
+    states = torch.randn(64, c.state_dim)
+    fresh = c.latent_effect(states, torch.Generator().manual_seed(0))
+    assert 0.01 < fresh < 10 and fresh == c.latent_effect(states, torch.Generator().manual_seed(0))
+
+    class Blind(torch.nn.Module):  # the same decoder with z replaced by a constant
+        def __init__(self, inner):
+            super().__init__()
+            self.inner = inner
+
+        def forward(self, s, z):
+            return self.inner(s, torch.nn.functional.normalize(torch.ones_like(z), dim=-1))
+
+    c.decoder = Blind(c.decoder)
+    assert c.latent_effect(states) == 0.0
