@@ -5,7 +5,8 @@
         --out docs/img/torque_vs_muscle_balance.png
 
 Reads each run's ``metrics.jsonl`` and draws, per run, the probe's stand time (solid) and walk
-time (dashed) from reset, and the world model's on-policy up-axis error at the policy horizon.
+time (dashed) from reset, the walk probe's speed error while up, and the world model's on-policy
+up-axis error at the policy horizon.
 Training hours are the cumulative ``time/total`` of the iterations (probes excluded).
 ``--logged`` adds rows of runs whose metrics are not on this machine (a CSV with columns
 ``label, iteration, hours, stand, walk``, taken from the training log; no model error).
@@ -72,23 +73,31 @@ def main(argv: list[str] | None = None) -> None:
         series += [(label, rows, None) for label, rows in logged_rows(args.logged).items()]
     if not series:
         p.error("give at least one run or --logged")
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
-    print("| run | iteration | hours | stand (s) | walk 1 m/s (s) | on-policy up error @horizon |")
-    print("|---|---|---|---|---|---|")
+    fig, (ax, ax_err, ax2) = plt.subplots(1, 3, figsize=(15, 4))
+    print("| run | iteration | hours | stand (s) | walk 1 m/s (s) | walk speed error (m/s) | on-policy up error @horizon |")
+    print("|---|---|---|---|---|---|---|")
     for label, rows, up_key in series:
         x = [r[args.x] for r in rows]
         line, = ax.plot(x, [r["probe/stand_time_up"] for r in rows], "-o", ms=3, label=f"{label} stand")
         ax.plot(x, [r["probe/walk_time_up"] for r in rows], "--", color=line.get_color(), label=f"{label} walk")
+        speed_err = [r.get("probe/walk_speed_error") for r in rows]
+        speed_err = [math.nan if v is None else v for v in speed_err]
+        if not all(math.isnan(v) for v in speed_err):
+            ax_err.plot(x, speed_err, "-o", ms=3, color=line.get_color(), label=label)
         if up_key is not None:
             ax2.plot(x, [r[up_key] for r in rows], "-o", ms=3, color=line.get_color(), label=label)
-        for r in rows:
+        for r, se in zip(rows, speed_err):
             err = "–" if up_key is None else f"{r[up_key]:.3f}"
             print(f"| {label} | {int(r['iteration'])} | {r['hours']:.2f} | {r['probe/stand_time_up']:.2f} | "
-                  f"{r['probe/walk_time_up']:.2f} | {err} |")
+                  f"{r['probe/walk_time_up']:.2f} | {'–' if math.isnan(se) else f'{se:.2f}'} | {err} |")
     xlabel = "iteration" if args.x == "iteration" else "training time (h, probes excluded)"
     ax.set(xlabel=xlabel, ylabel="time up from reset (s)", title="in-MuJoCo probe (10 s episodes)")
     ax.axhline(10, color="k", lw=0.5)
     ax.legend(fontsize=7)
+    ax_err.set(xlabel=xlabel, ylabel="|speed - 1 m/s| while up (m/s)", title="walk probe: speed error (M2: <= 0.2)")
+    ax_err.axhline(0.2, color="k", lw=0.5)
+    if ax_err.lines:
+        ax_err.legend(fontsize=7)
     ax2.set(xlabel=xlabel, ylabel="|up_z model - up_z MuJoCo|", title="world model, on-policy, at the horizon")
     if ax2.lines:
         ax2.legend(fontsize=7)
