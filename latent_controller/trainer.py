@@ -56,6 +56,20 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def check_compatible(path: str, ctrl: LatentController, meta: Mapping[str, Any], network_config: Mapping[str, Any],
+                     what: str) -> None:
+    """Raise a ``BadFileError`` naming ``path`` when ``ctrl`` (read from it) is of another character,
+    layout or network than a run of ``meta`` and ``network_config``; ``what`` the run wanted of it."""
+    for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
+        if ctrl.meta.get(key) != meta.get(key):
+            raise BadFileError(path, f"cannot {what}: its {key} is {ctrl.meta.get(key)!r}, "
+                                     f"this run's env has {meta.get(key)!r}")
+    # sigma (the sampling noise) is no part of the networks: a run may change it on resume
+    theirs, ours = ({k: v for k, v in c.items() if k != "sigma"} for c in (ctrl.network_config, network_config))
+    if theirs != ours:
+        raise BadFileError(path, f"cannot {what}: network config differs ({ctrl.network_config} vs {network_config})")
+
+
 class Trainer:
     """Holds the controller, world model, buffer, collector and optimisers of one training run."""
 
@@ -478,7 +492,7 @@ class Trainer:
         ``collection.warmup_steps``; the envs restart from reset."""
         # a bad file (text, truncated, another format version, no training state): one BadFileError line
         data, ctrl = LatentController.read_checkpoint(path, training=True, map_location=self.device)  # data on the CPU
-        self._check_compatible(path, ctrl, "resume from it")
+        check_compatible(path, ctrl, self.meta, self.controller.network_config, "resume from it")
         tr = data["training"]
         version = tr.get("format_version", 1)
         if not isinstance(version, int) or version > TRAIN_FORMAT_VERSION:  # written by newer code; older ones load as before
@@ -517,17 +531,6 @@ class Trainer:
             self.buffer.load_state_dict({k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in tr["buffer"].items()})
         self.controller.train()
 
-    def _check_compatible(self, path: str, ctrl: LatentController, what: str) -> None:
-        for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
-            if ctrl.meta.get(key) != self.meta.get(key):
-                raise BadFileError(path, f"cannot {what}: its {key} is {ctrl.meta.get(key)!r}, "
-                                         f"this run's env has {self.meta.get(key)!r}")
-        # sigma (the sampling noise) is no part of the networks: a run may change it on resume
-        theirs, ours = ({k: v for k, v in c.network_config.items() if k != "sigma"} for c in (ctrl, self.controller))
-        if theirs != ours:
-            raise BadFileError(path, f"cannot {what}: network config differs "
-                                     f"({ctrl.network_config} vs {self.controller.network_config})")
-
     def adopt_controller(self, path: str) -> None:
         """Start the policy from the controller in ``path`` (any controller file of this character,
         e.g. a run's probe-best or a shipped one): its networks and normalisers replace the run's,
@@ -535,7 +538,7 @@ class Trainer:
         starts fresh (its moments belong to the replaced networks) and the best probe is forgotten,
         so the next probe writes ``best.pt`` for the adopted controller."""
         data, ctrl = LatentController.read_checkpoint(path, map_location=self.device)
-        self._check_compatible(path, ctrl, "start the policy from it")
+        check_compatible(path, ctrl, self.meta, self.controller.network_config, "start the policy from it")
         self.controller.load_state_dict(data["networks"])
         self.opt_policy = torch.optim.RAdam([p for n, p in self.controller.named_parameters()],
                                             lr=float(self.config["policy"]["lr"]))
