@@ -131,9 +131,7 @@ class Trainer:
         self.world_model.to(self.device)
         self.controller.bf16 = self.world_model.bf16 = bool(cfg["bf16"])
         self.opt_wm = torch.optim.RAdam(self.world_model.parameters(), lr=float(wm["lr"]))
-        self.opt_policy = torch.optim.RAdam(
-            [p for n, p in self.controller.named_parameters()], lr=float(cfg["policy"]["lr"])
-        )
+        self.opt_policy = self._policy_optimizer()
         self.buffer = ReplayBuffer(int(cfg["buffer"]["capacity"]), self.layout.sim_state_dim,
                                    self.meta["action_dim"], self.layout.goal_dim)
         self.collector = make_collector(cfg, self.controller)  # local vector envs or Ray actors
@@ -531,6 +529,9 @@ class Trainer:
             self.buffer.load_state_dict({k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in tr["buffer"].items()})
         self.controller.train()
 
+    def _policy_optimizer(self) -> torch.optim.Optimizer:
+        return torch.optim.RAdam(self.controller.parameters(), lr=float(self.config["policy"]["lr"]))
+
     def adopt_controller(self, path: str) -> None:
         """Start the policy from the controller in ``path`` (any controller file of this character,
         e.g. a run's probe-best or a shipped one): its networks and normalisers replace the run's,
@@ -540,8 +541,7 @@ class Trainer:
         data, ctrl = LatentController.read_checkpoint(path, map_location=self.device)
         check_compatible(path, ctrl, self.meta, self.controller.network_config, "start the policy from it")
         self.controller.load_state_dict(data["networks"])
-        self.opt_policy = torch.optim.RAdam([p for n, p in self.controller.named_parameters()],
-                                            lr=float(self.config["policy"]["lr"]))
+        self.opt_policy = self._policy_optimizer()
         self.best_probe_score = -math.inf
         self.controller.train()
 
