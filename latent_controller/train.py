@@ -46,7 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start the policy from this controller file (a best.pt or a shipped one) and keep the "
                         "world model, value and buffer of the run (--resume-from); the policy optimiser starts fresh "
                         "and --seed, if given, reseeds the run")
-    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--seed", type=int, default=None,
+                   help="the run's seed; with --resume-from (or --init-controller) it branches the resumed run "
+                        "onto new random streams; refused with --resume, which restores the saved ones")
     p.add_argument("--device", default=None, help="cpu | cuda")
     p.add_argument("--num-workers", type=int, default=None,
                    help="env worker processes (local; 1 = in-process) or Ray actors (--collector ray)")
@@ -142,6 +144,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         overrides["logging.save_every_minutes"] = args.save_every_minutes
     if args.resume and args.resume_from:
         raise SystemExit("give either --resume (OUT/latest.pt) or --resume-from CKPT, not both")
+    if args.resume and args.seed is not None:
+        raise SystemExit("--seed with --resume: a continued run restores its saved random streams; "
+                         "branch it with --resume-from OUT/latest.pt --seed S --out NEW instead")
     if args.resume and args.init_controller:
         raise SystemExit("--init-controller starts a new OUT (with --resume-from or from scratch); "
                          "a run continued with --resume already holds the controller it adopted")
@@ -175,8 +180,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 trainer.load(str(args.resume_from or ckpt))
             if args.init_controller:
                 trainer.adopt_controller(args.init_controller)
-                if args.seed is not None:
-                    trainer.reseed(args.seed)  # a new run from the graft: --seed picks its random streams
+            if args.seed is not None:
+                trainer.reseed(args.seed)  # a branch of the loaded run: --seed picks its random streams
         except BaseException:
             trainer.close()  # e.g. a checkpoint of another character: leave no worker processes behind
             raise

@@ -235,3 +235,16 @@ def test_init_controller_grafts_a_policy_onto_a_run(tmp_path, capsys):
         assert e.value.code == 2
         err = capsys.readouterr().err
         assert what in err and "Traceback" not in err
+
+
+def test_seed_branches_a_resumed_run(tmp_path):
+    run(tmp_path / "a", "--iterations", "2", "--seed", "1")
+    src = str(tmp_path / "a" / "latest.pt")
+    again = [main(["--out", str(tmp_path / name), "--resume-from", src, "--iterations", "3", "--no-progress"]
+                  + extra) for name, extra in (("r1", []), ("r2", []), ("r9", ["--seed", "9"]))]
+    nets = [r["controller"].state_dict() for r in again]
+    assert all(torch.equal(nets[0][k], nets[1][k]) for k in nets[0])  # without --seed: the saved streams
+    assert not all(torch.equal(nets[0][k], nets[2][k]) for k in nets[0])  # --seed 9: a branch
+    # a continued run keeps its own streams: --seed there is refused, not silently ignored
+    with pytest.raises(SystemExit, match="--seed"):
+        main(["--out", str(tmp_path / "r1"), "--resume", "--seed", "3", "--iterations", "4", "--no-progress"])
