@@ -4,12 +4,18 @@
     python -m latent_controller.milestones --character chimanoid       # the shipped controller
 
 * **stand**: speed 0 for ``--seconds`` (10 s) in ``--episodes`` episodes (M1: >= 9/10 stand the full time);
-* **walk** at 0.5, 1.0 and 1.5 m/s for 10 s (M2: no fall, speed error <= 0.2 m/s after a 2 s settle);
-* **switch**: stand for 3 s, then 1.2 m/s for 7 s (M2: survives the switch).
+* **walk** at 0.5, 1.0 and 1.5 m/s straight ahead for 10 s (M2: >= 9/10 with no fall and a speed
+  error <= 0.2 m/s after a 2 s settle);
+* **any** direction at the same speeds: each episode's travel direction (and facing) is drawn
+  uniformly from [-pi, pi) by its seed, and the error is that of the velocity *along* it, so a
+  character that walks the wrong way fails (M2: >= 9/10 each);
+* **switch**: stand for 3 s, then 1.2 m/s for 7 s; **stop**: 1.2 m/s for 5 s, then stand for 5 s
+  (M2: >= 9/10 survive each).
 
 Episodes use seeds ``--seed + i``, the default reset noise and a fixed initial heading. The
 controller runs its own run-time latent (``latent_noise``: the one it was trained with) unless
-``--latent-noise`` picks the mean (0) or another std.
+``--latent-noise`` picks the mean (0) or another std. Per task the mean measured speed is reported
+beside the error (a controller that stands still has an error equal to the goal speed).
 """
 
 from __future__ import annotations
@@ -30,6 +36,26 @@ from latent_controller.probe import run_episode
 
 WALK_SPEEDS = (0.5, 1.0, 1.5)
 SWITCH_AT_S, SWITCH_SPEED = 3.0, 1.2
+STOP_AT_S = 5.0
+PASS_SHARE = 0.9  # M1 and M2: >= 9 of 10 episodes
+MAX_SPEED_ERROR = 0.2
+
+
+def episode_direction(seed: int) -> float:
+    """The travel direction of an ``any`` episode (rad, world frame), drawn by its seed."""
+    return float(np.random.default_rng([seed, 7]).uniform(-math.pi, math.pi))
+
+
+def _tasks(dt: float) -> dict[str, tuple[float, float, Any, bool]]:
+    """name -> (start speed, judged speed, switch, any direction); ``switch`` as :func:`run_episode`
+    takes it, the judged speed is the goal in force at the end."""
+    stand = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
+    tasks: dict[str, tuple[float, float, Any, bool]] = {"stand": (0.0, 0.0, None, False)}
+    tasks.update({f"walk_{v}": (v, v, None, False) for v in WALK_SPEEDS})
+    tasks.update({f"any_{v}": (v, v, None, True) for v in WALK_SPEEDS})
+    tasks["switch"] = (0.0, SWITCH_SPEED, (int(round(SWITCH_AT_S / dt)), {**stand, "speed": SWITCH_SPEED}), False)
+    tasks["stop"] = (SWITCH_SPEED, 0.0, (int(round(STOP_AT_S / dt)), stand), False)
+    return tasks
 
 
 def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000) -> dict[str, Any]:
@@ -37,28 +63,38 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
-    stand = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
     out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0))}
     try:
-        runs: dict[str, tuple[float, Any]] = {"stand": (0.0, None)}
-        runs.update({f"walk_{v}": (v, None) for v in WALK_SPEEDS})
-        runs["switch"] = (SWITCH_SPEED, (int(round(SWITCH_AT_S / env.unwrapped.dt)), {**stand, "speed": SWITCH_SPEED}))
-        for name, (speed, switch) in runs.items():
-            start = stand if switch is not None else {**stand, "speed": speed}
-            eps = [run_episode(env, ctrl, start, seed + i, steps, switch=switch) for i in range(episodes)]
+        for name, (start_speed, speed, switch, anywhere) in _tasks(env.unwrapped.dt).items():
+            eps, dirs = [], []
+            for i in range(episodes):
+                d = episode_direction(seed + i) if anywhere else 0.0
+                start = {"speed": start_speed, "direction": d, "facing": d}
+                eps.append(run_episode(env, ctrl, start, seed + i, steps, switch=switch))
+                dirs.append(d)
             ups = [e.time_up for e in eps]
-            # a speed error counts only for an episode that stayed up
-            errs = [e.speed_error if e.full else math.nan for e in eps] if switch is not None else [e.speed_error for e in eps]
             full = [e.full for e in eps]
-            ok = [f and not math.isnan(e) and e <= 0.2 for f, e in zip(full, errs)]
+            # an error counts only for an episode that stayed up; any direction: the velocity along the goal's
+            errs = [(e.along_error if anywhere else e.speed_error) if e.full else math.nan for e in eps]
+            measured = [e.speed if e.full else math.nan for e in eps]
+            ok = [f and not math.isnan(x) and x <= MAX_SPEED_ERROR for f, x in zip(full, errs)]
             out[name] = {"time_up_mean": float(np.mean(ups)), "time_up_min": float(np.min(ups)), "full": int(sum(full)),
-                         "speed_error_mean": None if all(map(math.isnan, errs)) else float(np.nanmean(errs)),
+                         "speed_error_mean": _nanmean(errs), "speed_mean": _nanmean(measured),
                          "passed": int(sum(ok)) if speed > 0 else int(sum(full))}
+            if anywhere:
+                out[name]["directions"] = dirs
     finally:
         env.close()
-    out["M1"] = out["stand"]["full"] >= math.ceil(0.9 * episodes)
-    out["M2"] = all(out[f"walk_{v}"]["passed"] == episodes for v in WALK_SPEEDS) and out["switch"]["full"] == episodes
+    need = math.ceil(PASS_SHARE * episodes)
+    out["M1"] = out["stand"]["full"] >= need
+    out["M2"] = (all(out[f"{kind}_{v}"]["passed"] >= need for kind in ("walk", "any") for v in WALK_SPEEDS)
+                 and out["switch"]["full"] >= need and out["stop"]["full"] >= need)
     return out
+
+
+def _nanmean(xs: list[float]) -> float | None:
+    finite = [x for x in xs if not math.isnan(x)]
+    return float(np.mean(finite)) if finite else None
 
 
 @cli_main
@@ -89,13 +125,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ctrl.set_latent_noise(args.latent_noise)
     res = measure(ctrl, args.episodes, args.seconds, args.seed)
     print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}")
-    for name in ("stand", *(f"walk_{v}" for v in WALK_SPEEDS), "switch"):
+    for name in _tasks(1.0):
         r = res[name]
-        err = r["speed_error_mean"]
-        print(f"{name:9s} up {r['time_up_mean']:5.2f} s  full {r['full']}/{args.episodes}  "
-              f"speed err {'-' if err is None else f'{err:.2f}'} m/s")
-    print(f"M1 (stand >= 90 %): {'pass' if res['M1'] else 'fail'};  M2 (walk 0.5/1.0/1.5 + switch): "
-          f"{'pass' if res['M2'] else 'fail'}")
+        err, speed = r["speed_error_mean"], r["speed_mean"]
+        print(f"{name:8s} up {r['time_up_mean']:5.2f} s  full {r['full']}/{args.episodes}  "
+              f"speed {'-' if speed is None else f'{speed:.2f}'} m/s  err {'-' if err is None else f'{err:.2f}'} m/s  "
+              f"passed {r['passed']}/{args.episodes}")
+    print(f"M1 (stand >= 9/10): {'pass' if res['M1'] else 'fail'};  M2 (walk and any direction at 0.5/1.0/1.5 "
+          f">= 9/10 with error <= {MAX_SPEED_ERROR}, switch and stop >= 9/10): {'pass' if res['M2'] else 'fail'}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=2)

@@ -42,14 +42,18 @@ def probe_keys(horizon: int) -> list[str]:
 @dataclass
 class Episode:
     """One deterministic episode from reset: ``time_up`` (s), ``full`` (up for every control
-    step), ``speed_error`` (m/s, after the settle following the last goal change; NaN if it fell
-    before), the first ``record + 1`` sim states and the initial goal vector."""
+    step), ``speed_error`` (m/s, |mean root speed - goal speed| after the settle following the
+    last goal change; NaN if it fell before), the first ``record + 1`` sim states, the initial goal
+    vector, and over the same measured steps the mean root ``speed`` and ``along_error``
+    (|mean velocity along the goal's travel direction - goal speed|: walking the wrong way counts)."""
 
     time_up: float
     full: bool
     speed_error: float
     states: list[np.ndarray]
     goal_vector: np.ndarray
+    speed: float = math.nan
+    along_error: float = math.nan
 
 
 def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], seed: int, steps: int,
@@ -65,22 +69,35 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
     dt = env.unwrapped.dt
     settle = int(round(SETTLE_S / dt))
     target = float(goal["speed"])
+    heading = _unit(goal)
     speeds: list[float] = []
+    along: list[float] = []
     t = up = 0
     for t in range(1, steps + 1):
         if switch is not None and t == switch[0]:
             env.unwrapped.set_goal(**switch[1])
-            target, settle, speeds = float(switch[1]["speed"]), t + settle, []
+            target, settle, speeds, along = float(switch[1]["speed"]), t + settle, [], []
+            heading = _unit(switch[1])
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
         if t <= record:
             states.append(np.array(info["sim_state"], dtype=np.float64))
         if t > settle:
             speeds.append(float(info["root_speed"]))
+            along.append(float(np.dot(info["root_velocity"], heading)))
         up = t - int(terminated)  # the fall step does not count as time up
         if terminated or truncated:
             break
-    err = abs(float(np.mean(speeds)) - target) if speeds else math.nan
-    return Episode(up * dt, up == steps, err, states, goal_vec)
+    if not speeds:
+        return Episode(up * dt, up == steps, math.nan, states, goal_vec)
+    speed = float(np.mean(speeds))
+    return Episode(up * dt, up == steps, abs(speed - target), states, goal_vec, speed,
+                   abs(float(np.mean(along)) - target))
+
+
+def _unit(goal: dict[str, float]) -> np.ndarray:
+    """The goal's travel direction (world frame) as a unit vector; 0 rad when it names none."""
+    d = float(goal.get("direction", 0.0))
+    return np.array((math.cos(d), math.sin(d)))
 
 
 def episode_noise(ctrl: LatentController, seeds: list[int], T: int) -> np.ndarray | None:

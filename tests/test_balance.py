@@ -259,7 +259,8 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
             return np.zeros(3), {"goal_vector": np.zeros(2), "sim_state": np.zeros(4)}
 
         def step(self, action):
-            return np.zeros(3), 0.0, False, False, {"sim_state": np.zeros(4), "root_speed": 1.0}
+            return np.zeros(3), 0.0, False, False, {"sim_state": np.zeros(4), "root_speed": 1.0,
+                                                    "root_velocity": np.array([-1.0, 0.0])}
 
         def set_goal(self, **goal):
             self.switched.append(goal)
@@ -280,13 +281,36 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     ep = run_episode(env, Ctrl(), {"speed": 0.0}, 0, 333, switch=(100, {"speed": 1.2}))
     assert ep.full and ep.time_up == pytest.approx(9.99) and env.switched == [{"speed": 1.2}]
     assert ep.speed_error == pytest.approx(0.2)  # measured against the goal in force after the switch
+    assert ep.speed == pytest.approx(1.0)
+    # it moves at 1 m/s, but backwards (-x) where the goal says +x: right speed, wrong way
+    back = run_episode(env, Ctrl(), {"speed": 1.0, "direction": 0.0}, 0, 333)
+    assert back.speed_error == pytest.approx(0.0) and back.along_error == pytest.approx(2.0)
+    assert run_episode(env, Ctrl(), {"speed": 1.0, "direction": math.pi}, 0, 333).along_error == pytest.approx(0.0)
 
-    monkeypatch.setattr(milestones, "run_episode",
-                        lambda env, ctrl, goal, seed, steps, switch=None: Episode(steps * 0.03, True, 0.1, [], None))
+    goals = []
+
+    def fake(env, ctrl, goal, seed, steps, switch=None):
+        goals.append((goal, switch))
+        return Episode(steps * 0.03, True, 0.1, [], None, 1.0, 0.1)
+
+    monkeypatch.setattr(milestones, "run_episode", fake)
     monkeypatch.setattr(milestones.gym, "make", lambda *a, **k: Upright())
     res = milestones.measure(Ctrl(), episodes=2, seconds=10.0)
     assert res["stand"]["full"] == 2 and res["M1"]
-    assert res["switch"]["full"] == 2 and res["M2"]
+    assert res["switch"]["full"] == 2 and res["stop"]["full"] == 2 and res["M2"]
+    # any direction: each episode's own direction, faced; the stop starts walking and ends standing
+    dirs = res["any_1.0"]["directions"]
+    assert len(set(dirs)) == 2 and all(-math.pi <= d < math.pi for d in dirs)
+    assert [g["direction"] for g, _ in goals if g["direction"] != 0.0] == dirs * 3
+    stop = [(g, sw) for g, sw in goals if g["speed"] == 1.2 and sw is not None]
+    assert len(stop) == 2 and stop[0][1][1]["speed"] == 0.0
+    # one fall in ten episodes of every task passes (>= 9/10); two fail
+    for falls, passes in ((1, True), (2, False)):
+        monkeypatch.setattr(milestones, "run_episode", lambda env, ctrl, goal, seed, steps, switch=None:
+                            Episode(1.0, False, math.nan, [], None) if seed - 20_000 < falls
+                            else Episode(9.99, True, 0.1, [], None, 1.0, 0.1))
+        res = milestones.measure(Ctrl(), episodes=10)
+        assert res["M1"] is passes and res["M2"] is passes
 
 
 def test_probe_curriculum_widens_on_passing_probes_and_says_why(trainer):
