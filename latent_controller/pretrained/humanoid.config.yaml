@@ -8,9 +8,10 @@ seed: 0
 device: cpu
 torch_threads: 1
 bf16: false
+flush_denormal: true
 networks:
   latent_dim: 64
-  sigma: 0.3
+  sigma: 0.05
   hidden: 256
   prior_layers: 3
   posterior_layers: 3
@@ -45,16 +46,17 @@ policy:
   minibatches: 2
   gamma: 0.95
   grad_clip: 1.0
+  state_grad_clip: null
   sample_latent: true
   start_iteration: 5
   kl:
-    start: 0.009
-    end: 0.09
+    start: 0.00025
+    end: 0.0025
     ramp_iterations: 4000
 objective:
   terms:
     vel:
-      weight: 0.5
+      weight: 1.5
       form: averaged
     dir:
       weight: 0.5
@@ -97,15 +99,22 @@ critic:
   tau: 0.01
   grad_clip: 1.0
   weight: 1.0
+  warmup_iterations: 0
+  ramp_iterations: 0
 curriculum:
   enabled: true
   speed_start: 0.5
+  widen_on: falls
   speed_step: 0.02
   energy_step: 0.01
   fall_threshold: 1000
   ema: 0.05
+  probe_stand_up: 0.75
+  probe_walk_up: 0.75
+  probe_speed_step: 0.25
+  probe_energy_step: 0.25
 probe:
-  every_minutes: 5.0
+  every_minutes: 4
   episodes: 4
   seconds: 10.0
   walk_speed: 1.0
@@ -114,7 +123,7 @@ goals:
   - 0
   - 1.6
   p_stand: 0.1
-  direction_range: 3.14159
+  direction_range: 0.5
   p_independent_facing: 0.2
   energy: null
   p_rest_posture: 0.5
@@ -134,4 +143,5 @@ logging:
   save_every_minutes: 5.0
   print_every: 10
   tensorboard: true
+  save_best_state: true
   save_buffer: float16
