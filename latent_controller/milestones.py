@@ -46,16 +46,16 @@ def episode_direction(seed: int) -> float:
     return float(np.random.default_rng([seed, 7]).uniform(-math.pi, math.pi))
 
 
-def _tasks(dt: float) -> dict[str, tuple[float, float, Any, bool]]:
-    """name -> (start speed, judged speed, switch, any direction); ``switch`` as :func:`run_episode`
-    takes it, the judged speed is the goal in force at the end."""
-    stand = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
-    tasks: dict[str, tuple[float, float, Any, bool]] = {"stand": (0.0, 0.0, None, False)}
-    tasks.update({f"walk_{v}": (v, v, None, False) for v in WALK_SPEEDS})
-    tasks.update({f"any_{v}": (v, v, None, True) for v in WALK_SPEEDS})
-    tasks["switch"] = (0.0, SWITCH_SPEED, (int(round(SWITCH_AT_S / dt)), {**stand, "speed": SWITCH_SPEED}), False)
-    tasks["stop"] = (SWITCH_SPEED, 0.0, (int(round(STOP_AT_S / dt)), stand), False)
-    return tasks
+STAND = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
+# name -> (start speed, judged speed, switch (seconds, goal) or None, any direction); the judged
+# speed is the goal in force at the end
+TASKS: dict[str, tuple[float, float, tuple[float, dict[str, float]] | None, bool]] = {
+    "stand": (0.0, 0.0, None, False),
+    **{f"walk_{v}": (v, v, None, False) for v in WALK_SPEEDS},
+    **{f"any_{v}": (v, v, None, True) for v in WALK_SPEEDS},
+    "switch": (0.0, SWITCH_SPEED, (SWITCH_AT_S, {**STAND, "speed": SWITCH_SPEED}), False),
+    "stop": (SWITCH_SPEED, 0.0, (STOP_AT_S, STAND), False),
+}
 
 
 def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000) -> dict[str, Any]:
@@ -65,13 +65,11 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     steps = int(round(seconds / env.unwrapped.dt))
     out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0))}
     try:
-        for name, (start_speed, speed, switch, anywhere) in _tasks(env.unwrapped.dt).items():
-            eps, dirs = [], []
-            for i in range(episodes):
-                d = episode_direction(seed + i) if anywhere else 0.0
-                start = {"speed": start_speed, "direction": d, "facing": d}
-                eps.append(run_episode(env, ctrl, start, seed + i, steps, switch=switch))
-                dirs.append(d)
+        for name, (start_speed, speed, switch_s, anywhere) in TASKS.items():
+            switch = None if switch_s is None else (int(round(switch_s[0] / env.unwrapped.dt)), switch_s[1])
+            dirs = [episode_direction(seed + i) if anywhere else 0.0 for i in range(episodes)]
+            eps = [run_episode(env, ctrl, {"speed": start_speed, "direction": d, "facing": d}, seed + i, steps,
+                               switch=switch) for i, d in enumerate(dirs)]
             ups = [e.time_up for e in eps]
             full = [e.full for e in eps]
             # an error counts only for an episode that stayed up; any direction: the velocity along the goal's
@@ -116,6 +114,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
         p.error(f"--latent-noise must be a finite number >= 0, got {args.latent_noise}")
+    from latent_controller.threads import limit_threads
+
+    # one thread, as evaluate and play run: the controller's numpy fast path, and rows that do not
+    # depend on the machine's core count (a 2-thread run of the same seeds differs by rounding)
+    limit_threads(1)
     if args.checkpoint:
         ctrl = LatentController.load(args.checkpoint)
     else:
@@ -125,7 +128,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ctrl.set_latent_noise(args.latent_noise)
     res = measure(ctrl, args.episodes, args.seconds, args.seed)
     print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}")
-    for name in _tasks(1.0):
+    for name in TASKS:
         r = res[name]
         err, speed = r["speed_error_mean"], r["speed_mean"]
         print(f"{name:8s} up {r['time_up_mean']:5.2f} s  full {r['full']}/{args.episodes}  "

@@ -68,36 +68,34 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
     states = [np.array(info["sim_state"], dtype=np.float64)]
     dt = env.unwrapped.dt
     settle = int(round(SETTLE_S / dt))
-    target = float(goal["speed"])
-    heading = _unit(goal)
-    speeds: list[float] = []
-    along: list[float] = []
+    target, heading = _speed_and_heading(env)
+    velocities: list[np.ndarray] = []
     t = up = 0
     for t in range(1, steps + 1):
         if switch is not None and t == switch[0]:
             env.unwrapped.set_goal(**switch[1])
-            target, settle, speeds, along = float(switch[1]["speed"]), t + settle, [], []
-            heading = _unit(switch[1])
+            (target, heading), settle, velocities = _speed_and_heading(env), t + settle, []
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
         if t <= record:
             states.append(np.array(info["sim_state"], dtype=np.float64))
         if t > settle:
-            speeds.append(float(info["root_speed"]))
-            along.append(float(np.dot(info["root_velocity"], heading)))
+            velocities.append(np.asarray(info["root_velocity"], dtype=np.float64))
         up = t - int(terminated)  # the fall step does not count as time up
         if terminated or truncated:
             break
-    if not speeds:
+    if not velocities:
         return Episode(up * dt, up == steps, math.nan, states, goal_vec)
-    speed = float(np.mean(speeds))
+    v = np.stack(velocities)
+    speed = float(np.linalg.norm(v, axis=1).mean())
     return Episode(up * dt, up == steps, abs(speed - target), states, goal_vec, speed,
-                   abs(float(np.mean(along)) - target))
+                   abs(float(v.mean(0) @ heading) - target))
 
 
-def _unit(goal: dict[str, float]) -> np.ndarray:
-    """The goal's travel direction (world frame) as a unit vector; 0 rad when it names none."""
-    d = float(goal.get("direction", 0.0))
-    return np.array((math.cos(d), math.sin(d)))
+def _speed_and_heading(env: gym.Env) -> tuple[float, np.ndarray]:
+    """The goal in force (the env's own, defaults filled in): target speed and travel direction
+    (world frame) as a unit vector."""
+    g = env.unwrapped.goal
+    return float(g.speed), np.array((math.cos(g.direction), math.sin(g.direction)))
 
 
 def episode_noise(ctrl: LatentController, seeds: list[int], T: int) -> np.ndarray | None:

@@ -246,6 +246,7 @@ def test_windows_upto_stop_at_the_segment_end(capacity):
 
 def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     """10 s at 0.03 s is 333 control steps (9.99 s): surviving all of them is a full episode."""
+    from freemusco_envs.goals import Goal
     from latent_controller import milestones
     from latent_controller.probe import Episode, run_episode
 
@@ -256,6 +257,7 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
             self.unwrapped, self.dt, self.switched = self, 0.03, []
 
         def reset(self, seed=None, options=None):
+            self.goal = Goal(**(options or {}).get("goal", {}))
             return np.zeros(3), {"goal_vector": np.zeros(2), "sim_state": np.zeros(4)}
 
         def step(self, action):
@@ -264,6 +266,7 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
 
         def set_goal(self, **goal):
             self.switched.append(goal)
+            self.goal = Goal(**goal)
 
         def close(self):
             pass
