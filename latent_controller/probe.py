@@ -31,6 +31,21 @@ def probe_steps(horizon: int) -> list[int]:
     return sorted({8, 16, int(horizon)})
 
 
+def probe_direction(seed: int, turn_range: float) -> float:
+    """The travel direction (rad from the start heading) of a walk probe episode with
+    ``probe.turn_range`` > 0, drawn by its seed."""
+    return float(turn_range * np.random.default_rng([seed, 11]).uniform(-1.0, 1.0))
+
+
+PROBE_MEASURE_DEFAULTS = {"episodes": 4, "seconds": 10.0, "walk_speed": 1.0, "turn_range": 0.0}
+
+
+def probe_measure(probe_config: dict) -> dict[str, float]:
+    """The ``probe.*`` keys that define what a probe score measures (not how often it runs):
+    scores under two different measures do not compare."""
+    return {k: float(probe_config.get(k, d)) for k, d in PROBE_MEASURE_DEFAULTS.items()}
+
+
 def probe_keys(horizon: int) -> list[str]:
     """Every metric :func:`run_probe` returns, in a fixed order."""
     keys = [f"probe/{t}_{m}" for t in ("stand", "walk") for m in ("time_up", "full_share", "speed_error")]
@@ -130,9 +145,13 @@ def _root_quantities(states: torch.Tensor, lay) -> tuple[torch.Tensor, torch.Ten
 
 
 def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int, episodes: int = 4,
-              seconds: float = 10.0, walk_speed: float = 1.0, seed: int = 10_000) -> dict[str, float]:
+              seconds: float = 10.0, walk_speed: float = 1.0, seed: int = 10_000,
+              turn_range: float = 0.0) -> dict[str, float]:
     """Stand and walk probes from reset plus the world model's on-policy divergence (see the
-    module docstring). ``env`` is a locomotion env; episodes use seeds ``seed + i``."""
+    module docstring). ``env`` is a locomotion env; episodes use seeds ``seed + i``. With
+    ``turn_range`` > 0 each walk episode asks for a travel direction (faced) of U(-r, r) rad from
+    the start heading, drawn by its seed, and its error is the velocity along that direction's
+    (:attr:`Episode.along_error`: walking straight on when asked to turn counts)."""
     was_training = ctrl.training
     ctrl.eval()
     wm.eval()
@@ -145,12 +164,14 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
         for task, speed in (("stand", 0.0), ("walk", float(walk_speed))):
             ups, fulls, errs = [], [], []
             for i in range(episodes):
-                goal = {"speed": speed, "direction": 0.0, "facing": 0.0}
+                turn = task == "walk" and turn_range > 0
+                direction = probe_direction(seed + i, turn_range) if turn else 0.0
+                goal = {"speed": speed, "direction": direction, "facing": direction}
                 ep = run_episode(env, ctrl, goal, seed + i, steps, T)
                 seeds.append(seed + i)
                 ups.append(ep.time_up)
                 fulls.append(ep.full)
-                errs.append(ep.speed_error)
+                errs.append(ep.along_error if turn else ep.speed_error)
                 states = ep.states
                 starts.append(states[0])
                 goals.append(ep.goal_vector)

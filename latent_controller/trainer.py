@@ -42,7 +42,7 @@ from latent_controller.critic import CriticLearner
 from latent_controller.gradients import clip_rows_backward
 from latent_controller.file_checks import BadFileError
 from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
-from latent_controller.probe import probe_keys, run_probe
+from latent_controller.probe import probe_keys, probe_measure, run_probe
 from latent_controller.threads import limit_threads
 from latent_controller.value import FallRiskLearner
 from latent_controller.world_model import GROUPS, MuscleActivation, WorldModel
@@ -442,7 +442,8 @@ class Trainer:
             kwargs["random_initial_heading"] = False
             self._probe_env = gym.make(self.config["env"]["id"], **kwargs)
         m = run_probe(self._probe_env, self.controller, self.world_model, int(self.config["policy"]["horizon"]),
-                      episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]))
+                      episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]),
+                      turn_range=float(c.get("turn_range", 0.0)))
         m["time/probe"] = time.perf_counter() - t0
         self.curriculum_note = self.curriculum_from_probe(m)
         m["curriculum/speed_max"] = self._speed_range_now()[1]
@@ -509,6 +510,12 @@ class Trainer:
             self.curriculum.update(tr["curriculum"])
             self._apply_curriculum()
         self.best_probe_score = float(tr.get("best_probe_score", -math.inf))
+        saved_probe = probe_measure((data.get("config") or {}).get("probe", {}))
+        if saved_probe != probe_measure(self.config["probe"]):
+            # a score from other probe episodes is no bar: the next probe writes best.pt
+            print(f"probe changed {saved_probe} -> {probe_measure(self.config['probe'])}: "
+                  f"the checkpoint's best probe score {self.best_probe_score:.3f} is forgotten")
+            self.best_probe_score = -math.inf
         if self.value is not None:
             if tr.get("value") is None:
                 raise ValueError(f"cannot resume from {path} with value.enabled: the checkpoint has no fall-risk value "

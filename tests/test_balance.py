@@ -13,7 +13,8 @@ import freemusco_envs  # noqa: F401
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector import VectorEnvCollector
 from latent_controller.config import load_config
-from latent_controller.probe import probe_keys, run_probe
+from latent_controller import probe as probe_mod
+from latent_controller.probe import probe_direction, probe_keys, run_probe
 from latent_controller.trainer import Trainer
 from latent_controller.value import FallRiskLearner
 
@@ -172,6 +173,33 @@ def test_probe_runs_in_mujoco_and_compares_the_world_model(trainer):
     assert all(math.isfinite(m[f"wm/onpolicy_up_{k}"]) and m[f"wm/onpolicy_up_{k}"] >= 0 for k in (4, 8, 16)
                if not math.isnan(m[f"wm/onpolicy_up_{k}"]))
     assert math.isfinite(m["wm/onpolicy_height_4"])
+
+
+def test_probe_turn_range_asks_each_walk_episode_a_faced_direction_judged_along_it(trainer, monkeypatch):
+    assert probe_direction(5, 0.0) == 0.0
+    dirs = [probe_direction(s, 1.5) for s in range(10_000, 10_040)]
+    assert dirs == [probe_direction(s, 1.5) for s in range(10_000, 10_040)]  # drawn by the seed
+    assert max(map(abs, dirs)) <= 1.5 and max(dirs) > 0.75 and min(dirs) < -0.75
+
+    asked = []
+    real = probe_mod.run_episode
+
+    def recording(env, ctrl, goal, seed, steps, record=0, switch=None):
+        ep = real(env, ctrl, goal, seed, steps, record, switch)
+        asked.append((dict(goal), ep))
+        return ep
+
+    monkeypatch.setattr(probe_mod, "run_episode", recording)
+    env = gym.make("FreeMusco/Humanoid-v0", random_initial_heading=False)
+    m = run_probe(env, trainer.controller, trainer.world_model, horizon=4, episodes=2, seconds=1.0, turn_range=1.5)
+    env.close()
+    stand, walk = asked[:2], asked[2:]
+    assert all(g["direction"] == 0.0 and g["speed"] == 0.0 for g, _ in stand)
+    assert [g["direction"] for g, _ in walk] == [probe_direction(10_000 + i, 1.5) for i in range(2)]
+    assert all(g["facing"] == g["direction"] for g, _ in walk)
+    errs = [ep.along_error for _, ep in walk if not math.isnan(ep.along_error)]
+    if errs:  # the walk's error is the one along the asked direction
+        assert m["probe/walk_speed_error"] == pytest.approx(np.mean(errs))
 
 
 @pytest.mark.parametrize("name", ["humanoid", "chimanoid", "ostrich"])

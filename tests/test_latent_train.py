@@ -248,3 +248,34 @@ def test_seed_branches_a_resumed_run(tmp_path):
     # a continued run keeps its own streams: --seed there is refused, not silently ignored
     with pytest.raises(SystemExit, match="--seed"):
         main(["--out", str(tmp_path / "r1"), "--resume", "--seed", "3", "--iterations", "4", "--no-progress"])
+
+
+def test_a_changed_probe_measure_forgets_the_best_probe_score(tmp_path, capsys):
+    from latent_controller.config import parse_set
+    from latent_controller.trainer import Trainer
+
+    run(tmp_path / "a", "--iterations", "1")
+    src = str(tmp_path / "a" / "latest.pt")
+    for extra, kept in (([], True), (["probe.every_minutes=1"], True), (["probe.turn_range=1.5"], False),
+                        (["probe.episodes=3"], False)):
+        t = Trainer(load_config(CFG, parse_set(TINY + extra)))
+        try:
+            t.load(src)
+            t.best_probe_score = 1.25
+            t.save(str(tmp_path / "scored.pt"))
+        finally:
+            t.close()
+        cfg = load_config(CFG, parse_set(TINY + extra))
+        t = Trainer(cfg)
+        try:
+            t.load(str(tmp_path / "scored.pt"))
+            assert t.best_probe_score == 1.25  # the same measure: the bar stands
+        finally:
+            t.close()
+        t = Trainer(load_config(CFG, parse_set(TINY)))
+        try:
+            t.load(str(tmp_path / "scored.pt"))
+            assert (t.best_probe_score == 1.25) is kept, extra  # how often it probes is no part of the measure
+        finally:
+            t.close()
+    assert "is forgotten" in capsys.readouterr().out

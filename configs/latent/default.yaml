@@ -131,6 +131,9 @@ probe:                       # in-MuJoCo episodes from reset during training (pr
   episodes: 4                # per task (stand at 0 m/s, walk at walk_speed)
   seconds: 10.0
   walk_speed: 1.0
+  turn_range: 0.0            # rad: > 0 asks each walk episode for a travel direction (faced) of U(-r, r) from
+                             # the start heading, judged by the velocity along it; a resumed run whose probe
+                             # measure differs forgets its best probe score
 
 goals:                       # goals of the policy rollouts (relative to each start state)
   speed: null                # [lo, hi] m/s; null = the env's goal_ranges.speed
