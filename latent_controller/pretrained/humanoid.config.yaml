@@ -37,7 +37,7 @@ world_model:
   activation: analytic
 policy:
   lr: 0.001
-  horizon: 12
+  horizon: 24
   start_states:
     min_steps_to_terminal: null
     reset_share: 0.25
@@ -46,7 +46,7 @@ policy:
   minibatches: 2
   gamma: 0.95
   grad_clip: 1.0
-  state_grad_clip: null
+  state_grad_clip: 0.5
   sample_latent: true
   start_iteration: 5
   kl:
@@ -118,12 +118,13 @@ probe:
   episodes: 4
   seconds: 10.0
   walk_speed: 1.0
+  turn_range: 1.5
 goals:
   speed:
   - 0
   - 1.6
   p_stand: 0.1
-  direction_range: 0.5
+  direction_range: 1.5
   p_independent_facing: 0.2
   energy: null
   p_rest_posture: 0.5
