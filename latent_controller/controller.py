@@ -14,6 +14,13 @@ FreeMusco release and ControlVAE run their controllers) and the checkpoint keeps
 evaluation and tasks run the latent that was trained; checkpoints written before this was recorded
 load with ``0`` (the mean latent they were probed with).
 
+Goal turns (``max_goal_turn``, documented choice, off by default): a goal whose travel direction or
+facing lies more than ``max_goal_turn`` rad from the character's heading is shown to the encoder
+rotated to that bound (same speed), so a goal behind the character is approached by turning
+toward it at the controller's own pace instead of being asked in one step for a turn it was not
+trained on (training asks travel directions within ``goals.direction_range`` of the heading).
+:meth:`set_max_goal_turn`; the checkpoint keeps it.
+
 Single observations and batches of up to ``numpy_max_batch`` run on a numpy copy of the weights
 (torch's per-op overhead dominates there) when numpy's OpenBLAS uses one thread: call
 ``latent_controller.threads.limit_threads(1)`` first (~1.5-2k ``act`` calls/s with 256-unit nets
@@ -184,6 +191,7 @@ class LatentController(nn.Module):
         self.bf16 = False  # bfloat16 autocast of the MLPs in policy_step (training only)
         self.latent_noise = 0.0  # std of the run-time latent noise (0: the mean latent); see the module doc
         self._latent_rng = np.random.default_rng()
+        self.max_goal_turn = 0.0  # rad; 0 = goals shown as they are (see the module doc)
         self.numpy_max_batch = 4  # numpy inference path for CPU batches up to this size (faster below ~8)
         self._np: _NumpyInference | None = None
         self._np_key: tuple[int, ...] | None = None
@@ -233,6 +241,34 @@ class LatentController(nn.Module):
             self.latent_noise = n
         if seed is not None:
             self._latent_rng = np.random.default_rng(seed)
+
+    def set_max_goal_turn(self, max_turn: float | None = None) -> None:
+        """Bound the goal turn the encoder is shown: ``max_turn`` rad > 0 rotates a goal's travel
+        direction and facing to at most that far from the heading; 0 shows goals as they are
+        (``None`` keeps the current choice)."""
+        if max_turn is None:
+            return
+        m = float(max_turn)
+        if not np.isfinite(m) or m < 0:
+            raise ValueError(f"max_goal_turn must be a finite number of radians >= 0, got {max_turn!r}")
+        self.max_goal_turn = m
+
+    def _limit_turn(self, x: np.ndarray) -> np.ndarray:
+        """``x`` (B, state + goal features) with the heading-frame travel direction (goal features
+        0-1, a velocity) and facing (2-3, a unit vector) rotated to within ``max_goal_turn``."""
+        m = self.max_goal_turn
+        if m <= 0 or m >= np.pi:
+            return x
+        x = x.copy()
+        sd = self.state_dim
+        for i in (sd, sd + 2):
+            u, v = x[:, i].astype(np.float64), x[:, i + 1].astype(np.float64)
+            angle, norm = np.arctan2(v, u), np.hypot(u, v)
+            over = np.abs(angle) > m
+            if over.any():
+                a = np.sign(angle[over]) * m
+                x[over, i], x[over, i + 1] = norm[over] * np.cos(a), norm[over] * np.sin(a)
+        return x
 
     def _noise(self, batch: int) -> np.ndarray | None:
         return draw_latent_noise(self._latent_rng, self.latent_noise, batch, self.latent_dim)
@@ -341,6 +377,7 @@ class LatentController(nn.Module):
         """Observation(s) (state + goal features) -> unit-norm latent(s): the mean latent, or a
         sampled one when ``latent_noise > 0``."""
         x, single = self._array(obs, self.state_dim + self.goal_dim, "obs")
+        x = self._limit_turn(x)
         fast = self._numpy_path(len(x))
         noise = self._noise(len(x))
         z = fast.encode(x, noise)[1] if fast is not None else self._encode_t(self._tensor(x), noise)[1]
@@ -365,6 +402,7 @@ class LatentController(nn.Module):
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Observation(s) -> excitations in [0, 1] (:meth:`encode`'s latent, then the decoder)."""
         x, single = self._array(obs, self.state_dim + self.goal_dim, "obs")
+        x = self._limit_turn(x)
         fast = self._numpy_path(len(x))
         noise = self._noise(len(x))
         if fast is not None:
@@ -385,6 +423,7 @@ class LatentController(nn.Module):
             "network_config": dict(self.network_config),
             "config": copy.deepcopy(self.config),
             "latent_noise": float(self.latent_noise),
+            "max_goal_turn": float(self.max_goal_turn),
             "networks": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
         }
 
@@ -414,6 +453,7 @@ class LatentController(nn.Module):
             raise ValueError(f"a damaged checkpoint: its weights do not fit its network config "
                              f"({str(e).splitlines()[0]})") from None
         ctrl.set_latent_noise(float(data.get("latent_noise", 0.0)))  # older files: the mean latent
+        ctrl.set_max_goal_turn(float(data.get("max_goal_turn", 0.0)))  # older files: goals as they are
         ctrl.to(map_location)
         ctrl.eval()
         return ctrl

@@ -18,8 +18,9 @@ from latent_controller.file_checks import BadFileError, cli_main
 
 
 def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: list[str] | None = None,
-           checkpoint: str = "latest.pt") -> dict:
-    """Write the shipped checkpoint ``dst`` from ``run_dir/checkpoint``; returns its provenance."""
+           checkpoint: str = "latest.pt", max_goal_turn: float | None = None) -> dict:
+    """Write the shipped checkpoint ``dst`` from ``run_dir/checkpoint``; returns its provenance.
+    ``max_goal_turn`` (rad) sets the shipped controller's goal-turn bound (None: the run's)."""
     if Path(run_dir).is_file():  # a checkpoint given where its run folder belongs
         raise BadFileError(run_dir, f"a file, not a run folder (pass the folder that holds {checkpoint})")
     src = Path(run_dir) / checkpoint
@@ -28,6 +29,11 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
     if not training:  # best.pt records where in the run it was taken
         training = {k: data.pop(k) for k in ("iteration", "env_steps", "elapsed_s") if k in data}
     probe = data.pop("probe", None)
+    if max_goal_turn is not None:
+        m = float(max_goal_turn)
+        if not (m >= 0 and m < float("inf")):
+            raise ValueError(f"max_goal_turn must be a finite number of radians >= 0, got {max_goal_turn!r}")
+        data["max_goal_turn"] = m
     if half:
         norm_keys = ("state_norm.", "goal_norm.")
         data["networks"] = {
@@ -57,6 +63,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("dst", help="shipped checkpoint, e.g. latent_controller/pretrained/chimanoid.pt")
     p.add_argument("--no-half", action="store_true", help="keep float32 weights")
     p.add_argument("--checkpoint", default="latest.pt", help="which checkpoint of the run: latest.pt (default) or best.pt")
+    p.add_argument("--max-goal-turn", type=float, default=None,
+                   help="rad: bound the goal turn the shipped controller is shown (LatentController.set_max_goal_turn; "
+                        "default: the run's, i.e. off)")
     p.add_argument("--command", action="append", default=[], help="a training command to record (repeatable)")
     args = p.parse_args(argv)
     prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command, checkpoint=args.checkpoint)

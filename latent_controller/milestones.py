@@ -14,7 +14,8 @@
 
 Episodes use seeds ``--seed + i``, the default reset noise and a fixed initial heading. The
 controller runs its own run-time latent (``latent_noise``: the one it was trained with) unless
-``--latent-noise`` picks the mean (0) or another std. Per task the mean measured speed is reported
+``--latent-noise`` picks the mean (0) or another std, and with the goal-turn bound it was shipped
+with (``max_goal_turn``) unless ``--max-goal-turn`` sets another (0: goals shown as they are). Per task the mean measured speed is reported
 beside the error (a controller that stands still has an error equal to the goal speed).
 """
 
@@ -63,7 +64,8 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
-    out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0))}
+    out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0)),
+                           "max_goal_turn": float(getattr(ctrl, "max_goal_turn", 0.0))}
     try:
         for name, (start_speed, speed, switch_s, anywhere) in TASKS.items():
             switch = None if switch_s is None else (int(round(switch_s[0] / env.unwrapped.dt)), switch_s[1])
@@ -108,12 +110,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--latent-noise", type=float, default=None,
                    help="run-time latent: 0 = the mean latent, > 0 = sampled with this std, seeded per episode "
                         "(default: the checkpoint's latent_noise, i.e. the latent it was trained with)")
+    p.add_argument("--max-goal-turn", type=float, default=None,
+                   help="rad: bound the goal turn the encoder is shown (0 = goals as they are; default: the checkpoint's)")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
         p.error(f"--latent-noise must be a finite number >= 0, got {args.latent_noise}")
+    if args.max_goal_turn is not None and not (math.isfinite(args.max_goal_turn) and args.max_goal_turn >= 0):
+        p.error(f"--max-goal-turn must be a finite number of radians >= 0, got {args.max_goal_turn}")
     from latent_controller.threads import limit_threads
 
     # one thread, as evaluate and play run: the controller's numpy fast path, and rows that do not
@@ -126,8 +132,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
         ctrl = load_pretrained(args.character)
     ctrl.set_latent_noise(args.latent_noise)
+    ctrl.set_max_goal_turn(args.max_goal_turn)
     res = measure(ctrl, args.episodes, args.seconds, args.seed)
-    print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}")
+    print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}; goal turn shown: "
+          f"{f'at most {ctrl.max_goal_turn:g} rad' if 0 < ctrl.max_goal_turn < math.pi else 'as asked'}")
     for name in TASKS:
         r = res[name]
         err, speed = r["speed_error_mean"], r["speed_mean"]

@@ -162,3 +162,33 @@ def test_latent_effect_is_zero_only_for_a_decoder_that_ignores_z():
 
     c.decoder = Blind(c.decoder)
     assert c.latent_effect(states) == 0.0
+
+
+def _with_goal(obs, sd, direction, facing, speed=1.0):
+    o = obs.copy()
+    o[sd:sd + 4] = (speed * np.cos(direction), speed * np.sin(direction), np.cos(facing), np.sin(facing))
+    return o
+
+
+def test_max_goal_turn_shows_a_goal_behind_as_the_bound_and_leaves_near_goals_alone(tmp_path):
+    c = _ctrl()
+    sd = c.state_dim
+    obs = np.random.default_rng(0).standard_normal(sd + c.goal_dim).astype(np.float32)
+    behind, at_bound, near = _with_goal(obs, sd, 3.0, -2.8), _with_goal(obs, sd, 1.0, -1.0), _with_goal(obs, sd, 0.4, -0.6)
+    free = {k: c.act(o) for k, o in (("behind", behind), ("bound", at_bound), ("near", near))}
+    assert not np.allclose(free["behind"], free["bound"], atol=1e-4)  # the bound changes what a goal behind asks
+    c.set_max_goal_turn(1.0)
+    np.testing.assert_allclose(c.act(behind), free["bound"], atol=1e-5)  # shown rotated to +-1 rad, same speed
+    np.testing.assert_allclose(c.act(near), free["near"], atol=1e-6)     # within the bound: as asked
+    np.testing.assert_allclose(c.encode(behind), c.encode(at_bound), atol=1e-5)
+    batch = np.stack([behind, near])
+    np.testing.assert_allclose(c.act(batch), np.stack([free["bound"], free["near"]]), atol=1e-5)
+    c.save(tmp_path / "c.pt")
+    back = LatentController.load(tmp_path / "c.pt")
+    assert back.max_goal_turn == 1.0
+    np.testing.assert_allclose(back.act(behind), free["bound"], atol=1e-5)
+    with pytest.raises(ValueError, match="max_goal_turn"):
+        c.set_max_goal_turn(-0.5)
+    assert c.max_goal_turn == 1.0  # a rejected value leaves the controller as it was
+    c.set_max_goal_turn(0)
+    np.testing.assert_allclose(c.act(behind), free["behind"], atol=1e-6)

@@ -23,6 +23,12 @@ def test_export_half_and_provenance(tmp_path):
     full, small = LatentController.load(out / "latest.pt"), LatentController.load(dst)
     obs = np.random.default_rng(0).normal(size=(4, full.state_dim + full.goal_dim)).astype(np.float32)
     np.testing.assert_allclose(small.act(obs), full.act(obs), atol=5e-3)
+    assert small.max_goal_turn == 0.0  # the run's: goals shown as they are
+    export(out, tmp_path / "bounded.pt", max_goal_turn=1.2)
+    assert LatentController.load(tmp_path / "bounded.pt").max_goal_turn == 1.2
+    with pytest.raises(ValueError, match="max_goal_turn"):
+        export(out, tmp_path / "bad.pt", max_goal_turn=-1)
+    assert not (tmp_path / "bad.pt").exists()
 
 
 def test_export_missing_run(tmp_path):
