@@ -11,6 +11,7 @@ the weights back to float32 (``LatentController.load``).
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from latent_controller.controller import LatentController, atomic_save
@@ -68,7 +69,10 @@ def main(argv: list[str] | None = None) -> None:
                         "default: the run's, i.e. off)")
     p.add_argument("--command", action="append", default=[], help="a training command to record (repeatable)")
     args = p.parse_args(argv)
-    prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command, checkpoint=args.checkpoint)
+    if args.max_goal_turn is not None and not (math.isfinite(args.max_goal_turn) and args.max_goal_turn >= 0):
+        p.error(f"--max-goal-turn must be a finite number of radians >= 0, got {args.max_goal_turn}")
+    prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command, checkpoint=args.checkpoint,
+                  max_goal_turn=args.max_goal_turn)
     size = Path(args.dst).stat().st_size / 1e6
     print(f"wrote {args.dst} ({size:.1f} MB): {prov['iterations']} iterations, {prov['env_steps']} env steps, "
           f"{prov['train_wall_clock_s'] / 3600:.2f} h of training")

@@ -29,6 +29,13 @@ def test_export_half_and_provenance(tmp_path):
     with pytest.raises(ValueError, match="max_goal_turn"):
         export(out, tmp_path / "bad.pt", max_goal_turn=-1)
     assert not (tmp_path / "bad.pt").exists()
+    from latent_controller.export import main
+
+    main([str(out), str(tmp_path / "cli.pt"), "--max-goal-turn", "0.5"])  # the CLI passes it on
+    assert LatentController.load(tmp_path / "cli.pt").max_goal_turn == 0.5
+    with pytest.raises(SystemExit) as e:
+        main([str(out), str(tmp_path / "cli_bad.pt"), "--max-goal-turn", "nan"])
+    assert e.value.code == 2 and not (tmp_path / "cli_bad.pt").exists()
 
 
 def test_export_missing_run(tmp_path):
