@@ -4,7 +4,7 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-seed: 0
+seed: 1
 device: cpu
 torch_threads: 1
 bf16: false
@@ -122,8 +122,8 @@ probe:
 goals:
   speed:
   - 0
-  - 1.6
-  p_stand: 0.1
+  - 2.0
+  p_stand: 0.2
   direction_range: 1.5
   p_independent_facing: 0.2
   energy: null
