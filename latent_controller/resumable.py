@@ -19,7 +19,7 @@ from typing import Any
 import torch
 
 from latent_controller.controller import LatentController, atomic_save
-from latent_controller.file_checks import cli_main
+from latent_controller.file_checks import BadFileError, cli_main
 
 _KEEP_PRECISION = ("mean", "var", "count", "std")
 
@@ -67,10 +67,12 @@ def compact(src: str | Path, dst: str | Path, max_mb: float = 20.0) -> dict[str,
         per_slot = sum(v[0].numel() * v.element_size() for v in buf.values() if isinstance(v, torch.Tensor))
         slots = max(0, int(room * 0.98 / per_slot))
         data["training"]["buffer"] = trim_buffer(buf, slots) if slots > 0 else None
+    size = _nbytes(data) / 1e6
+    if size > max_mb:  # checked before anything is written: a copy already at dst stays as it was
+        raise ValueError(f"--max-mb {max_mb:g}: the copy of {src} would be {size:.1f} MB even with "
+                         f"{'no' if slots == 0 else slots} buffer slots; nothing written")
     atomic_save(data, dst)
     size = Path(dst).stat().st_size / 1e6
-    if size > max_mb:
-        raise RuntimeError(f"{dst} is {size:.1f} MB even without most of the buffer (max {max_mb} MB)")
     return {"mb": size, "buffer_slots": float(min(slots, int(buf["size"])) if buf is not None else 0)}
 
 
@@ -82,7 +84,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("dst", help="the compact copy to commit")
     p.add_argument("--max-mb", type=float, default=20.0, help="size limit of the copy (default 20)")
     args = p.parse_args(argv)
-    r = compact(args.src, args.dst, args.max_mb)
+    try:
+        r = compact(args.src, args.dst, args.max_mb)
+    except BadFileError:
+        raise  # cli_main's one line naming the file
+    except ValueError as e:  # --max-mb too small
+        p.error(str(e))
     print(f"wrote {args.dst}: {r['mb']:.1f} MB, {int(r['buffer_slots'])} buffer slots")
 
 

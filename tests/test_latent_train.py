@@ -156,6 +156,10 @@ def test_compact_resumable_copy_continues_the_run(tmp_path):
     assert tr["buffer"]["sim_state"].dtype == torch.float16
     assert next(iter(tr["opt_policy"]["state"].values()))["exp_avg_sq"].dtype == torch.bfloat16
     assert tr["curriculum"] == full["curriculum"] and tr["value"] is not None
+    before = small.read_bytes()
+    with pytest.raises(ValueError, match="max-mb 0.01.*nothing written"):
+        compact(out / "latest.pt", small, max_mb=0.01)  # too small even without the buffer
+    assert small.read_bytes() == before  # the copy already there is untouched
 
     with pytest.raises(SystemExit, match="not both"):
         main(["--out", str(out), "--resume", "--resume-from", str(small), "--no-progress"])
