@@ -246,12 +246,8 @@ class LatentController(nn.Module):
         """Bound the goal turn the encoder is shown: ``max_turn`` rad > 0 rotates a goal's travel
         direction and facing to at most that far from the heading; 0 shows goals as they are
         (``None`` keeps the current choice)."""
-        if max_turn is None:
-            return
-        m = float(max_turn)
-        if not np.isfinite(m) or m < 0:
-            raise ValueError(f"max_goal_turn must be a finite number of radians >= 0, got {max_turn!r}")
-        self.max_goal_turn = m
+        if max_turn is not None:
+            self.max_goal_turn = check_max_goal_turn(max_turn)
 
     def _limit_turn(self, x: np.ndarray) -> np.ndarray:
         """``x`` (B, state + goal features) with the heading-frame travel direction (goal features
@@ -485,6 +481,14 @@ class LatentController(nn.Module):
         return data, ctrl
 
 
+def check_max_goal_turn(value: Any) -> float:
+    """``value`` as a goal-turn bound in rad (finite, >= 0); ``ValueError`` naming it otherwise."""
+    m = float(value)
+    if not np.isfinite(m) or m < 0:
+        raise ValueError(f"max_goal_turn must be a finite number of radians >= 0, got {value!r}")
+    return m
+
+
 def draw_latent_noise(rng: np.random.Generator, noise: float, batch: int, dim: int) -> np.ndarray | None:
     """The run-time latent noise of one call, ``noise * eps`` of shape (batch, dim), float32; None
     for the mean latent. The one place it is drawn, so a probe can replay an episode's draws."""
@@ -494,12 +498,16 @@ def draw_latent_noise(rng: np.random.Generator, noise: float, batch: int, dim: i
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> None:
-    """``torch.save`` to a temporary file beside ``path``, then atomically replace ``path``."""
+    """``torch.save`` to a temporary file beside ``path``, then atomically replace ``path``;
+    ``bytes`` (an already serialised object) are written as they are."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
-        torch.save(obj, tmp)
+        if isinstance(obj, bytes):
+            tmp.write_bytes(obj)
+        else:
+            torch.save(obj, tmp)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

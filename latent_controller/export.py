@@ -11,10 +11,9 @@ the weights back to float32 (``LatentController.load``).
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
-from latent_controller.controller import LatentController, atomic_save
+from latent_controller.controller import LatentController, atomic_save, check_max_goal_turn
 from latent_controller.file_checks import BadFileError, cli_main
 
 
@@ -31,10 +30,7 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
         training = {k: data.pop(k) for k in ("iteration", "env_steps", "elapsed_s") if k in data}
     probe = data.pop("probe", None)
     if max_goal_turn is not None:
-        m = float(max_goal_turn)
-        if not (m >= 0 and m < float("inf")):
-            raise ValueError(f"max_goal_turn must be a finite number of radians >= 0, got {max_goal_turn!r}")
-        data["max_goal_turn"] = m
+        data["max_goal_turn"] = check_max_goal_turn(max_goal_turn)
     if half:
         norm_keys = ("state_norm.", "goal_norm.")
         data["networks"] = {
@@ -69,8 +65,11 @@ def main(argv: list[str] | None = None) -> None:
                         "default: the run's, i.e. off)")
     p.add_argument("--command", action="append", default=[], help="a training command to record (repeatable)")
     args = p.parse_args(argv)
-    if args.max_goal_turn is not None and not (math.isfinite(args.max_goal_turn) and args.max_goal_turn >= 0):
-        p.error(f"--max-goal-turn must be a finite number of radians >= 0, got {args.max_goal_turn}")
+    if args.max_goal_turn is not None:
+        try:
+            check_max_goal_turn(args.max_goal_turn)
+        except ValueError as e:
+            p.error(f"--max-goal-turn: {e}")
     prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command, checkpoint=args.checkpoint,
                   max_goal_turn=args.max_goal_turn)
     size = Path(args.dst).stat().st_size / 1e6

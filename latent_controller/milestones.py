@@ -31,7 +31,7 @@ import numpy as np
 
 import freemusco_envs  # noqa: F401
 from freemusco_envs.registration import env_id
-from latent_controller.controller import LatentController
+from latent_controller.controller import LatentController, check_max_goal_turn
 from latent_controller.file_checks import cli_main
 from latent_controller.probe import run_episode
 
@@ -118,8 +118,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
         p.error(f"--latent-noise must be a finite number >= 0, got {args.latent_noise}")
-    if args.max_goal_turn is not None and not (math.isfinite(args.max_goal_turn) and args.max_goal_turn >= 0):
-        p.error(f"--max-goal-turn must be a finite number of radians >= 0, got {args.max_goal_turn}")
+    if args.max_goal_turn is not None:
+        try:
+            check_max_goal_turn(args.max_goal_turn)
+        except ValueError as e:
+            p.error(f"--max-goal-turn: {e}")
     from latent_controller.threads import limit_threads
 
     # one thread, as evaluate and play run: the controller's numpy fast path, and rows that do not

@@ -49,10 +49,10 @@ def trim_buffer(buf: dict[str, Any], slots: int) -> dict[str, Any]:
     return out
 
 
-def _nbytes(obj: Any) -> int:
+def _serialize(obj: Any) -> bytes:
     f = io.BytesIO()
     torch.save(obj, f)
-    return f.tell()
+    return f.getvalue()
 
 
 def compact(src: str | Path, dst: str | Path, max_mb: float = 20.0) -> dict[str, float]:
@@ -63,16 +63,16 @@ def compact(src: str | Path, dst: str | Path, max_mb: float = 20.0) -> dict[str,
     slots = 0
     if buf is not None:
         data["training"]["buffer"] = None
-        room = max_mb * 1e6 - _nbytes(data)
+        room = max_mb * 1e6 - len(_serialize(data))
         per_slot = sum(v[0].numel() * v.element_size() for v in buf.values() if isinstance(v, torch.Tensor))
         slots = max(0, int(room * 0.98 / per_slot))
         data["training"]["buffer"] = trim_buffer(buf, slots) if slots > 0 else None
-    size = _nbytes(data) / 1e6
+    blob = _serialize(data)
+    size = len(blob) / 1e6
     if size > max_mb:  # checked before anything is written: a copy already at dst stays as it was
         raise ValueError(f"--max-mb {max_mb:g}: the copy of {src} would be {size:.1f} MB even with "
                          f"{'no' if slots == 0 else slots} buffer slots; nothing written")
-    atomic_save(data, dst)
-    size = Path(dst).stat().st_size / 1e6
+    atomic_save(blob, dst)
     return {"mb": size, "buffer_slots": float(min(slots, int(buf["size"])) if buf is not None else 0)}
 
 
