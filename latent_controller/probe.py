@@ -37,7 +37,9 @@ def probe_direction(seed: int, turn_range: float) -> float:
     return float(turn_range * np.random.default_rng([seed, 11]).uniform(-1.0, 1.0))
 
 
-PROBE_MEASURE_DEFAULTS = {"episodes": 4, "seconds": 10.0, "walk_speed": 1.0, "turn_range": 0.0}
+# stand_drift_weight: a config without it scored without the stand's drift (0 keeps that measure)
+PROBE_MEASURE_DEFAULTS = {"episodes": 4, "seconds": 10.0, "walk_speed": 1.0, "turn_range": 0.0,
+                          "stand_drift_weight": 0.0}
 
 
 def probe_measure(probe_config: dict) -> dict[str, float]:
@@ -52,6 +54,16 @@ def probe_keys(horizon: int) -> list[str]:
     keys += ["probe/score"]
     keys += [f"wm/onpolicy_{q}_{k}" for k in probe_steps(horizon) for q in ("height", "up", "speed")]
     return keys
+
+
+def probe_score(out: dict[str, float], seconds: float, stand_drift_weight: float = 0.0) -> float:
+    """Time up over both tasks (share of ``seconds``, 0-2) less 0.5 x the walk's speed error and
+    ``stand_drift_weight`` x the stand's drift (m/s; each capped at 1, a NaN error counts 1)."""
+    def capped(x: float) -> float:
+        return 1.0 if math.isnan(x) else min(1.0, x)
+    return ((out["probe/stand_time_up"] + out["probe/walk_time_up"]) / seconds
+            - 0.5 * capped(out["probe/walk_speed_error"])
+            - float(stand_drift_weight) * capped(out["probe/stand_speed_error"]))
 
 
 @dataclass
@@ -146,12 +158,13 @@ def _root_quantities(states: torch.Tensor, lay) -> tuple[torch.Tensor, torch.Ten
 
 def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int, episodes: int = 4,
               seconds: float = 10.0, walk_speed: float = 1.0, seed: int = 10_000,
-              turn_range: float = 0.0) -> dict[str, float]:
+              turn_range: float = 0.0, stand_drift_weight: float = 0.0) -> dict[str, float]:
     """Stand and walk probes from reset plus the world model's on-policy divergence (see the
     module docstring). ``env`` is a locomotion env; episodes use seeds ``seed + i``. With
     ``turn_range`` > 0 each walk episode asks for a travel direction (faced) of U(-r, r) rad from
     the start heading, drawn by its seed, and its error is the velocity along that direction's
-    (:attr:`Episode.along_error`: walking straight on when asked to turn counts)."""
+    (:attr:`Episode.along_error`: walking straight on when asked to turn counts). ``probe/score``
+    is :func:`probe_score`."""
     was_training = ctrl.training
     ctrl.eval()
     wm.eval()
@@ -182,9 +195,7 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
             out[f"probe/{task}_full_share"] = float(np.mean(fulls))
             finite = [e for e in errs if not math.isnan(e)]
             out[f"probe/{task}_speed_error"] = float(np.mean(finite)) if finite else math.nan
-        walk_err = out["probe/walk_speed_error"]
-        out["probe/score"] = (out["probe/stand_time_up"] + out["probe/walk_time_up"]) / seconds - 0.5 * (
-            1.0 if math.isnan(walk_err) else min(1.0, walk_err))
+        out["probe/score"] = probe_score(out, seconds, stand_drift_weight)
 
         device = next(wm.parameters()).device
         s0 = torch.tensor(np.stack(starts), dtype=torch.float32, device=device)

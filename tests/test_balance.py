@@ -389,3 +389,16 @@ def test_critic_warms_up_at_weight_zero_then_ramps_in_and_resumes_its_count():
     assert fresh.terminal_cost(s, g, 12).item() == 0.0  # in its warm-up the critic does not steer the policy
     fresh.load_state_dict(learner.state_dict())
     assert fresh.fit_steps == 9 and fresh.weight_now() == 2.0
+
+
+def test_the_probe_score_charges_the_stands_drift():
+    from latent_controller.probe import probe_score
+
+    up = {"probe/stand_time_up": 10.0, "probe/walk_time_up": 10.0, "probe/walk_speed_error": 0.1,
+          "probe/stand_speed_error": 0.4}
+    assert probe_score(up, 10.0) == pytest.approx(2.0 - 0.05)  # weight 0: the score before the drift counted
+    assert probe_score(up, 10.0, 0.5) == pytest.approx(2.0 - 0.05 - 0.2)
+    wandering = dict(up, **{"probe/stand_speed_error": 3.0})
+    assert probe_score(wandering, 10.0, 0.5) == pytest.approx(2.0 - 0.05 - 0.5)  # capped at 1 m/s
+    fell = dict(up, **{"probe/stand_speed_error": math.nan, "probe/walk_speed_error": math.nan})
+    assert probe_score(fell, 10.0, 0.5) == pytest.approx(2.0 - 0.5 - 0.5)  # no error measured counts in full

@@ -134,6 +134,8 @@ probe:                       # in-MuJoCo episodes from reset during training (pr
   turn_range: 0.0            # rad: > 0 asks each walk episode for a travel direction (faced) of U(-r, r) from
                              # the start heading, judged by the velocity along it; a resumed run whose probe
                              # measure differs forgets its best probe score
+  stand_drift_weight: 0.5    # score = time up share (stand + walk) - 0.5 walk speed error - this x the
+                             # stand's drift (m/s): a stand that wanders off is not a stand
 
 goals:                       # goals of the policy rollouts (relative to each start state)
   speed: null                # [lo, hi] m/s; null = the env's goal_ranges.speed
