@@ -12,6 +12,9 @@
 * **switch**: stand for 3 s, then 1.2 m/s for 7 s; **stop**: 1.2 m/s for 5 s, then stand for 5 s
   (M2: >= 9/10 survive each).
 
+``--tasks walk_1.5,any_1.5`` measures only the tasks named (the same seeds and rule, so a row is
+the full run's row); M1 / M2 are then reported only if all of their tasks are among them.
+
 Episodes use seeds ``--seed + i``, the default reset noise and a fixed initial heading. The
 controller runs its own run-time latent (``latent_noise``: the one it was trained with) unless
 ``--latent-noise`` picks the mean (0) or another std, and with the goal-turn bound it was shipped
@@ -24,7 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -59,15 +62,34 @@ TASKS: dict[str, tuple[float, float, tuple[float, dict[str, float]] | None, bool
 }
 
 
-def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000) -> dict[str, Any]:
-    """All milestone measures for one controller (see the module docstring)."""
+M1_TASKS = ("stand",)
+M2_TASKS = tuple(f"{kind}_{v}" for kind in ("walk", "any") for v in WALK_SPEEDS) + ("switch", "stop")
+
+
+def check_tasks(tasks: Sequence[str] | None) -> list[str]:
+    """The task names to measure, in :data:`TASKS` order (None: all); an unknown name is a
+    ``ValueError`` naming it and the valid ones."""
+    if tasks is None:
+        return list(TASKS)
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown or not tasks:
+        raise ValueError(f"unknown task {', '.join(map(repr, unknown)) or '(none given)'}; the tasks are: {', '.join(TASKS)}")
+    return [t for t in TASKS if t in tasks]
+
+
+def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000,
+            tasks: Sequence[str] | None = None) -> dict[str, Any]:
+    """The milestone measures for one controller (see the module docstring): every task, or the
+    ``tasks`` named; M1 / M2 are None unless all of their tasks were measured."""
+    names = check_tasks(tasks)
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
     out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0)),
                            "max_goal_turn": float(getattr(ctrl, "max_goal_turn", 0.0))}
     try:
-        for name, (start_speed, speed, switch_s, anywhere) in TASKS.items():
+        for name in names:
+            start_speed, speed, switch_s, anywhere = TASKS[name]
             switch = None if switch_s is None else (int(round(switch_s[0] / env.unwrapped.dt)), switch_s[1])
             dirs = [episode_direction(seed + i) if anywhere else 0.0 for i in range(episodes)]
             eps = [run_episode(env, ctrl, {"speed": start_speed, "direction": d, "facing": d}, seed + i, steps,
@@ -86,9 +108,9 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     finally:
         env.close()
     need = math.ceil(PASS_SHARE * episodes)
-    out["M1"] = out["stand"]["full"] >= need
-    out["M2"] = (all(out[f"{kind}_{v}"]["passed"] >= need for kind in ("walk", "any") for v in WALK_SPEEDS)
-                 and out["switch"]["full"] >= need and out["stop"]["full"] >= need)
+    out["M1"] = out["stand"]["full"] >= need if all(t in out for t in M1_TASKS) else None
+    out["M2"] = (all(out[t]["passed"] >= need for t in M2_TASKS)  # switch / stop: passed = full
+                 if all(t in out for t in M2_TASKS) else None)
     return out
 
 
@@ -112,8 +134,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         "(default: the checkpoint's latent_noise, i.e. the latent it was trained with)")
     p.add_argument("--max-goal-turn", type=float, default=None,
                    help="rad: bound the goal turn the encoder is shown (0 = goals as they are; default: the checkpoint's)")
+    p.add_argument("--tasks", default=None, metavar="NAME[,NAME...]",
+                   help=f"measure only these tasks (M1 / M2 are reported only when all of theirs are): {', '.join(TASKS)}")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
+    try:
+        tasks = check_tasks(None if args.tasks is None else [t.strip() for t in args.tasks.split(",") if t.strip()])
+    except ValueError as e:
+        p.error(f"--tasks: {e}")
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
@@ -136,17 +164,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         ctrl = load_pretrained(args.character)
     ctrl.set_latent_noise(args.latent_noise)
     ctrl.set_max_goal_turn(args.max_goal_turn)
-    res = measure(ctrl, args.episodes, args.seconds, args.seed)
+    res = measure(ctrl, args.episodes, args.seconds, args.seed, tasks)
     print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}; goal turn shown: "
           f"{f'at most {ctrl.max_goal_turn:g} rad' if 0 < ctrl.max_goal_turn < math.pi else 'as asked'}")
-    for name in TASKS:
+    for name in tasks:
         r = res[name]
         err, speed = r["speed_error_mean"], r["speed_mean"]
         print(f"{name:8s} up {r['time_up_mean']:5.2f} s  full {r['full']}/{args.episodes}  "
               f"speed {'-' if speed is None else f'{speed:.2f}'} m/s  err {'-' if err is None else f'{err:.2f}'} m/s  "
               f"passed {r['passed']}/{args.episodes}")
-    print(f"M1 (stand >= 9/10): {'pass' if res['M1'] else 'fail'};  M2 (walk and any direction at 0.5/1.0/1.5 "
-          f">= 9/10 with error <= {MAX_SPEED_ERROR}, switch and stop >= 9/10): {'pass' if res['M2'] else 'fail'}")
+    verdict = {True: "pass", False: "fail", None: "not measured (--tasks)"}
+    print(f"M1 (stand >= 9/10): {verdict[res['M1']]};  M2 (walk and any direction at 0.5/1.0/1.5 "
+          f">= 9/10 with error <= {MAX_SPEED_ERROR}, switch and stop >= 9/10): {verdict[res['M2']]}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=2)

@@ -1,6 +1,7 @@
 """The pieces that make balance learnable: start states never near a fall, segment fall flags,
 the fall-risk value learned from real segments, the speed curriculum, and the in-MuJoCo probe."""
 
+import json
 import math
 
 import gymnasium as gym
@@ -342,6 +343,31 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
                             else Episode(9.99, True, 0.1, [], None, 1.0, 0.1))
         res = milestones.measure(Ctrl(), episodes=10)
         assert res["M1"] is passes and res["M2"] is passes
+    # a subset: the same seeds and rule for the tasks named, in TASKS order; no verdict without all of one's tasks
+    goals.clear()
+    monkeypatch.setattr(milestones, "run_episode", fake)
+    sub = milestones.measure(Ctrl(), episodes=2, tasks=["any_1.5", "stand"])
+    assert [k for k in milestones.TASKS if k in sub] == ["stand", "any_1.5"]
+    assert sub["any_1.5"]["directions"] == res["any_1.5"]["directions"][:2] and len(goals) == 4
+    assert sub["M1"] is True and sub["M2"] is None
+    with pytest.raises(ValueError, match="'walk_2.0'.*walk_1.5"):
+        milestones.measure(Ctrl(), episodes=2, tasks=["walk_2.0"])
+
+
+def test_milestones_cli_measures_the_tasks_named(tmp_path, capsys):
+    from latent_controller import milestones
+
+    out = tmp_path / "m.json"
+    res = milestones.main(["--character", "humanoid", "--episodes", "1", "--seconds", "1",
+                           "--tasks", "walk_1.5,stand", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert "walk_1.5" in text and "stand" in text and "any_1.5" not in text and "not measured" in text
+    saved = json.loads(out.read_text())
+    assert set(saved) & set(milestones.TASKS) == {"stand", "walk_1.5"} and saved["M2"] is None
+    assert saved["walk_1.5"]["time_up_mean"] == res["walk_1.5"]["time_up_mean"] > 0
+    with pytest.raises(SystemExit) as e:
+        milestones.main(["--character", "humanoid", "--tasks", "walk_2.0"])
+    assert e.value.code == 2 and "--tasks: unknown task 'walk_2.0'" in capsys.readouterr().err
 
 
 def test_probe_curriculum_widens_on_passing_probes_and_says_why(trainer):
