@@ -4,7 +4,7 @@
     python -m latent_controller.milestones --character chimanoid       # the shipped controller
 
 * **stand**: speed 0 for ``--seconds`` (10 s) in ``--episodes`` episodes (M1: >= 9/10 stand the full time);
-* **walk** at 0.5, 1.0 and 1.5 m/s straight ahead for 10 s (M2: >= 9/10 with no fall and a speed
+* **walk** at 0.5, 1.0 and 1.5 m/s (the ostrich: 0.7, 1.4 and 2.0) straight ahead for 10 s (M2: >= 9/10 with no fall and a speed
   error <= 0.2 m/s after a 2 s settle);
 * **any** direction at the same speeds: each episode's travel direction (and facing) is drawn
   uniformly from [-pi, pi) by its seed, and the error is that of the velocity *along* it, so a
@@ -39,6 +39,8 @@ from latent_controller.file_checks import cli_main
 from latent_controller.probe import run_episode
 
 WALK_SPEEDS = (0.5, 1.0, 1.5)
+# the walking issue's M3 asks the ostrich (a runner, legs ~1.3x the humanoid's) for faster walks
+WALK_SPEEDS_BY_CHARACTER = {"ostrich": (0.7, 1.4, 2.0)}
 SWITCH_AT_S, SWITCH_SPEED = 3.0, 1.2
 STOP_AT_S = 5.0
 PASS_SHARE = 0.9  # M1 and M2: >= 9 of 10 episodes
@@ -51,37 +53,54 @@ def episode_direction(seed: int) -> float:
 
 
 STAND = {"speed": 0.0, "direction": 0.0, "facing": 0.0}
-# name -> (start speed, judged speed, switch (seconds, goal) or None, any direction); the judged
-# speed is the goal in force at the end
-TASKS: dict[str, tuple[float, float, tuple[float, dict[str, float]] | None, bool]] = {
-    "stand": (0.0, 0.0, None, False),
-    **{f"walk_{v}": (v, v, None, False) for v in WALK_SPEEDS},
-    **{f"any_{v}": (v, v, None, True) for v in WALK_SPEEDS},
-    "switch": (0.0, SWITCH_SPEED, (SWITCH_AT_S, {**STAND, "speed": SWITCH_SPEED}), False),
-    "stop": (SWITCH_SPEED, 0.0, (STOP_AT_S, STAND), False),
-}
+Task = tuple[float, float, "tuple[float, dict[str, float]] | None", bool]
 
 
+def walk_speeds(character: str) -> tuple[float, ...]:
+    """The walk / any-direction speeds (m/s) a character's M2 asks for."""
+    return WALK_SPEEDS_BY_CHARACTER.get(character, WALK_SPEEDS)
+
+
+def tasks_for(character: str) -> dict[str, Task]:
+    """name -> (start speed, judged speed, switch (seconds, goal) or None, any direction); the
+    judged speed is the goal in force at the end."""
+    speeds = walk_speeds(character)
+    return {
+        "stand": (0.0, 0.0, None, False),
+        **{f"walk_{v}": (v, v, None, False) for v in speeds},
+        **{f"any_{v}": (v, v, None, True) for v in speeds},
+        "switch": (0.0, SWITCH_SPEED, (SWITCH_AT_S, {**STAND, "speed": SWITCH_SPEED}), False),
+        "stop": (SWITCH_SPEED, 0.0, (STOP_AT_S, STAND), False),
+    }
+
+
+TASKS = tasks_for("humanoid")
 M1_TASKS = ("stand",)
-M2_TASKS = tuple(f"{kind}_{v}" for kind in ("walk", "any") for v in WALK_SPEEDS) + ("switch", "stop")
 
 
-def check_tasks(tasks: Sequence[str] | None) -> list[str]:
-    """The task names to measure, in :data:`TASKS` order (None: all); an unknown name is a
-    ``ValueError`` naming it and the valid ones."""
+def m2_tasks(character: str) -> tuple[str, ...]:
+    return tuple(f"{kind}_{v}" for kind in ("walk", "any") for v in walk_speeds(character)) + ("switch", "stop")
+
+
+def check_tasks(tasks: Sequence[str] | None, character: str = "humanoid") -> list[str]:
+    """The task names to measure, in :func:`tasks_for` order (None: all); an unknown name is a
+    ``ValueError`` naming it and the character's valid ones."""
+    valid = tasks_for(character)
     if tasks is None:
-        return list(TASKS)
-    unknown = [t for t in tasks if t not in TASKS]
+        return list(valid)
+    unknown = [t for t in tasks if t not in valid]
     if unknown or not tasks:
-        raise ValueError(f"unknown task {', '.join(map(repr, unknown)) or '(none given)'}; the tasks are: {', '.join(TASKS)}")
-    return [t for t in TASKS if t in tasks]
+        raise ValueError(f"unknown task {', '.join(map(repr, unknown)) or '(none given)'} for the {character}; "
+                         f"its tasks are: {', '.join(valid)}")
+    return [t for t in valid if t in tasks]
 
 
 def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000,
             tasks: Sequence[str] | None = None) -> dict[str, Any]:
     """The milestone measures for one controller (see the module docstring): every task, or the
     ``tasks`` named; M1 / M2 are None unless all of their tasks were measured."""
-    names = check_tasks(tasks)
+    all_tasks = tasks_for(ctrl.character)
+    names = check_tasks(tasks, ctrl.character)
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
@@ -89,7 +108,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
                            "max_goal_turn": float(getattr(ctrl, "max_goal_turn", 0.0))}
     try:
         for name in names:
-            start_speed, speed, switch_s, anywhere = TASKS[name]
+            start_speed, speed, switch_s, anywhere = all_tasks[name]
             switch = None if switch_s is None else (int(round(switch_s[0] / env.unwrapped.dt)), switch_s[1])
             dirs = [episode_direction(seed + i) if anywhere else 0.0 for i in range(episodes)]
             eps = [run_episode(env, ctrl, {"speed": start_speed, "direction": d, "facing": d}, seed + i, steps,
@@ -109,8 +128,9 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
         env.close()
     need = math.ceil(PASS_SHARE * episodes)
     out["M1"] = out["stand"]["full"] >= need if all(t in out for t in M1_TASKS) else None
-    out["M2"] = (all(out[t]["passed"] >= need for t in M2_TASKS)  # switch / stop: passed = full
-                 if all(t in out for t in M2_TASKS) else None)
+    m2 = m2_tasks(ctrl.character)
+    out["M2"] = (all(out[t]["passed"] >= need for t in m2)  # switch / stop: passed = full
+                 if all(t in out for t in m2) else None)
     return out
 
 
@@ -135,13 +155,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--max-goal-turn", type=float, default=None,
                    help="rad: bound the goal turn the encoder is shown (0 = goals as they are; default: the checkpoint's)")
     p.add_argument("--tasks", default=None, metavar="NAME[,NAME...]",
-                   help=f"measure only these tasks (M1 / M2 are reported only when all of theirs are): {', '.join(TASKS)}")
+                   help="measure only these tasks (M1 / M2 are reported only when all of theirs are): stand, walk_V, "
+                        "any_V, switch, stop; V = 0.5, 1.0, 1.5 (ostrich: 0.7, 1.4, 2.0)")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
-    try:
-        tasks = check_tasks(None if args.tasks is None else [t.strip() for t in args.tasks.split(",") if t.strip()])
-    except ValueError as e:
-        p.error(f"--tasks: {e}")
+    asked = None if args.tasks is None else [t.strip() for t in args.tasks.split(",") if t.strip()]
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
@@ -162,6 +180,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         from latent_controller import load_pretrained
 
         ctrl = load_pretrained(args.character)
+    try:
+        tasks = check_tasks(asked, ctrl.character)
+    except ValueError as e:
+        p.error(f"--tasks: {e}")
     ctrl.set_latent_noise(args.latent_noise)
     ctrl.set_max_goal_turn(args.max_goal_turn)
     res = measure(ctrl, args.episodes, args.seconds, args.seed, tasks)
@@ -174,7 +196,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
               f"speed {'-' if speed is None else f'{speed:.2f}'} m/s  err {'-' if err is None else f'{err:.2f}'} m/s  "
               f"passed {r['passed']}/{args.episodes}")
     verdict = {True: "pass", False: "fail", None: "not measured (--tasks)"}
-    print(f"M1 (stand >= 9/10): {verdict[res['M1']]};  M2 (walk and any direction at 0.5/1.0/1.5 "
+    speeds = "/".join(f"{v:g}" for v in walk_speeds(ctrl.character))
+    print(f"M1 (stand >= 9/10): {verdict[res['M1']]};  M2 (walk and any direction at {speeds} "
           f">= 9/10 with error <= {MAX_SPEED_ERROR}, switch and stop >= 9/10): {verdict[res['M2']]}")
     if args.json:
         with open(args.json, "w") as f:

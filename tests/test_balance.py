@@ -352,6 +352,15 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     assert sub["M1"] is True and sub["M2"] is None
     with pytest.raises(ValueError, match="'walk_2.0'.*walk_1.5"):
         milestones.measure(Ctrl(), episodes=2, tasks=["walk_2.0"])
+    # the ostrich's M2 asks 0.7 / 1.4 / 2.0 m/s (the walking issue's M3)
+    class Ostrich(Ctrl):
+        character = "ostrich"
+
+    goals.clear()
+    res = milestones.measure(Ostrich(), episodes=2)
+    assert [k for k in milestones.tasks_for("ostrich") if k.startswith("walk")] == ["walk_0.7", "walk_1.4", "walk_2.0"]
+    assert "walk_2.0" in res and "walk_1.5" not in res and res["M2"] is True
+    assert sorted({g["speed"] for g, _ in goals}) == [0.0, 0.7, 1.2, 1.4, 2.0]
 
 
 def test_milestones_cli_measures_the_tasks_named(tmp_path, capsys):
