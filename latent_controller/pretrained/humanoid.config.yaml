@@ -4,7 +4,7 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-seed: 1
+seed: 2
 device: cpu
 torch_threads: 1
 bf16: false
@@ -56,7 +56,7 @@ policy:
 objective:
   terms:
     vel:
-      weight: 1.5
+      weight: 3.0
       form: averaged
     dir:
       weight: 0.5
@@ -117,8 +117,9 @@ probe:
   every_minutes: 4
   episodes: 4
   seconds: 10.0
-  walk_speed: 1.0
+  walk_speed: 1.5
   turn_range: 1.5
+  stand_drift_weight: 0.5
 goals:
   speed:
   - 0
