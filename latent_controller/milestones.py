@@ -75,11 +75,6 @@ def tasks_for(character: str) -> dict[str, Task]:
 
 
 TASKS = tasks_for("humanoid")
-M1_TASKS = ("stand",)
-
-
-def m2_tasks(character: str) -> tuple[str, ...]:
-    return tuple(f"{kind}_{v}" for kind in ("walk", "any") for v in walk_speeds(character)) + ("switch", "stop")
 
 
 def check_tasks(tasks: Sequence[str] | None, character: str = "humanoid") -> list[str]:
@@ -127,10 +122,10 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     finally:
         env.close()
     need = math.ceil(PASS_SHARE * episodes)
-    out["M1"] = out["stand"]["full"] >= need if all(t in out for t in M1_TASKS) else None
-    m2 = m2_tasks(ctrl.character)
-    out["M2"] = (all(out[t]["passed"] >= need for t in m2)  # switch / stop: passed = full
-                 if all(t in out for t in m2) else None)
+    # M1: the stand; M2: every other task, walks by their speed error, switch and stop by surviving
+    out["M1"] = out["stand"]["full"] >= need if "stand" in out else None
+    m2 = {t: "full" if t in ("switch", "stop") else "passed" for t in all_tasks if t != "stand"}
+    out["M2"] = all(out[t][k] >= need for t, k in m2.items()) if all(t in out for t in m2) else None
     return out
 
 
