@@ -9,7 +9,8 @@ Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-ev
 at the end, ``OUT/controller.pt`` (the controller alone) at the end, ``OUT/best.pt`` (the controller
 with the best in-MuJoCo probe score so far; probes run every ``probe.every_minutes``; with
 ``logging.save_best_state`` also ``OUT/best_state.pt``, the training state at that point, for
-``--resume-from``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+``--resume-from``; the last ``logging.keep_best`` of both also as ``best-ITER.pt`` and
+``best_state-ITER.pt``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
 ``LatentController.load("OUT/latest.pt")`` loads the controller.
 """
@@ -20,6 +21,7 @@ import argparse
 import csv
 import json
 import math
+import shutil
 import signal
 import sys
 import time
@@ -121,6 +123,24 @@ def _config_of(checkpoint: Path, out: Path) -> Path:
     with open(out / "config.yaml", "w") as f:
         yaml.safe_dump(cfg, f, sort_keys=False)
     return out / "config.yaml"
+
+
+def keep_best(out: Path, iteration: int, keep: int) -> list[Path]:
+    """Copy ``best.pt`` (and ``best_state.pt``) to ``best-ITER.pt`` (``best_state-ITER.pt``) and drop
+    all but the ``keep`` latest such copies: a later best by the short probe is not always the better
+    controller by the milestones, and the one shipped must keep its state. Returns the kept copies."""
+    if keep <= 0:
+        return []
+    for name in ("best", "best_state"):
+        if (out / f"{name}.pt").exists():
+            shutil.copy2(out / f"{name}.pt", out / f"{name}-{iteration:06d}.pt")
+    kept: list[Path] = []
+    for name in ("best", "best_state"):
+        copies = sorted(out.glob(f"{name}-[0-9]*.pt"))
+        for old in copies[:-keep]:
+            old.unlink()
+        kept += copies[-keep:]
+    return kept
 
 
 @cli_main
@@ -237,6 +257,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                                                                      "elapsed_s": trainer.elapsed_s})
                     if cfg["logging"]["save_best_state"]:  # resumable from the best point (--resume-from)
                         trainer.save(str(out / "best_state.pt"))
+                    keep_best(out, trainer.iteration, int(cfg["logging"]["keep_best"]))
                 if bar is None:
                     print(f"probe it {trainer.iteration}: stand {last['probe/stand_time_up']:.2f}s "
                           f"walk {last['probe/walk_time_up']:.2f}s (err {last['probe/walk_speed_error']:.2f}) "

@@ -15,7 +15,7 @@ import torch
 
 from latent_controller.config import ConfigError, load_config
 from latent_controller.controller import LatentController
-from latent_controller.train import main
+from latent_controller.train import keep_best, main
 
 ROOT = Path(__file__).resolve().parents[1]
 CFG = str(ROOT / "configs/latent/humanoid.yaml")
@@ -41,6 +41,7 @@ def test_train_checkpoint_reload_resume(tmp_path, capsys):
     assert summary["iteration"] == 2 and summary["reason"] == "iterations"
     ckpt = out / "latest.pt"
     assert ckpt.exists() and (out / "controller.pt").exists() and (out / "config.yaml").exists()
+    assert (out / "best-000001.pt").exists() and (out / "best_state-000001.pt").exists()  # the first probe's best
     assert any((out / "tb").iterdir())
     rows = [json.loads(line) for line in open(out / "metrics.jsonl")]
     assert [r["iteration"] for r in rows] == [1, 2]
@@ -77,6 +78,19 @@ def test_train_checkpoint_reload_resume(tmp_path, capsys):
         assert e.value.code == 2
         err = capsys.readouterr().err
         assert what in err and "Traceback" not in err
+
+
+def test_keep_best_keeps_the_last_n_bests_and_their_states(tmp_path):
+    for it in (5, 40, 120, 300):
+        (tmp_path / "best.pt").write_bytes(b"controller %d" % it)
+        (tmp_path / "best_state.pt").write_bytes(b"state %d" % it)
+        kept = keep_best(tmp_path, it, keep=2)
+    assert sorted(p.name for p in kept) == ["best-000120.pt", "best-000300.pt",
+                                            "best_state-000120.pt", "best_state-000300.pt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best-000120.pt", "best-000300.pt", "best.pt",
+                                                          "best_state-000120.pt", "best_state-000300.pt", "best_state.pt"]
+    assert (tmp_path / "best_state-000120.pt").read_bytes() == b"state 120"
+    assert keep_best(tmp_path, 400, keep=0) == [] and not (tmp_path / "best-000400.pt").exists()
 
 
 def _opt_steps(path):

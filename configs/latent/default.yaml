@@ -169,5 +169,7 @@ logging:
   tensorboard: true
   save_best_state: true      # with each new best probe, also OUT/best_state.pt: the whole training state there,
                              # so a run can go on from its best point (every run so far forgot its stand again)
+  keep_best: 4               # also keep the last N bests as OUT/best-ITER.pt (+ best_state-ITER.pt): the short probe
+                             # does not always rank two bests as the milestones do (0: only the latest best)
   save_buffer: float16       # replay buffer in latest.pt: false | true (float32) | float16 (half the size);
                              # a resume that refills the buffer by warm-up loses what the run learned
