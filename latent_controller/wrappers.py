@@ -23,6 +23,14 @@ Observation space
     returned (a separate ObservationWrapper would run after the state was already dropped, so the
     two parts must live in one wrapper anyway).
 
+Action modes (documented choice, ``action_mode``)
+    ``"direction"`` (default): the action's direction is the latent, ``z = a / |a|`` (the zero
+    action: the prior's mean, above). ``"prior_offset"``: the action steers the prior's mean,
+    ``z = normalize(mu_prior(s) / |mu_prior(s)| + offset_scale * a)``, as the trained encoder steers
+    it with its posterior offset ``delta_mu``; a policy that outputs zeros then does what the
+    controller does by itself, and its exploration noise moves the latent by about
+    ``offset_scale * std * sqrt(latent_dim)`` instead of over the whole sphere.
+
 Latent noise (documented choice)
     ``latent_noise`` (default: the controller's own, i.e. the latent it was trained with) is the
     std of Gaussian noise added to the unit latent before it is put back on the sphere:
@@ -49,6 +57,7 @@ from gymnasium import spaces
 from latent_controller.controller import LatentController
 
 ZERO_TOL = 1e-6
+ACTION_MODES = ("direction", "prior_offset")
 
 
 def as_controller(controller: LatentController | str | os.PathLike) -> LatentController:
@@ -64,8 +73,15 @@ class LatentActionWrapper(gym.ActionWrapper):
     """Latent ``z`` in, muscle excitations out; observation = character state (see module doc)."""
 
     def __init__(self, env: gym.Env, controller: LatentController | str | os.PathLike,
-                 zero_tol: float = ZERO_TOL, latent_noise: float | None = None, seed: int | None = None) -> None:
+                 zero_tol: float = ZERO_TOL, latent_noise: float | None = None, seed: int | None = None,
+                 action_mode: str = "direction", offset_scale: float = 0.1) -> None:
         super().__init__(env)
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {', '.join(ACTION_MODES)}, got {action_mode!r}")
+        if not (isinstance(offset_scale, (int, float)) and np.isfinite(offset_scale) and offset_scale > 0):
+            raise ValueError(f"offset_scale must be a finite number > 0, got {offset_scale!r}")
+        self.action_mode = action_mode
+        self.offset_scale = float(offset_scale)
         self.controller = as_controller(controller)
         self.controller.check_env(env)
         self.controller.eval()
@@ -108,7 +124,7 @@ class LatentActionWrapper(gym.ActionWrapper):
         return mu / n
 
     def latent(self, action: Any) -> np.ndarray:
-        """The unit latent an action stands for (projection, zero-action rule, NaN check)."""
+        """The unit latent an action stands for (the action mode, zero-action rule, NaN check)."""
         a = np.asarray(action, dtype=np.float32)
         if a.shape != (self.latent_dim,):
             if a.size != self.latent_dim:
@@ -117,8 +133,12 @@ class LatentActionWrapper(gym.ActionWrapper):
         if not np.isfinite(a).all():
             bad = np.flatnonzero(~np.isfinite(a))
             raise ValueError(f"latent action contains NaN/inf at index {bad.tolist()[:5]}")
-        n = float(np.sqrt(np.dot(a, a)))
-        z = self.prior_latent() if n < self.zero_tol else a / n
+        if self.action_mode == "prior_offset":
+            z = self.prior_latent() + self.offset_scale * a
+            z = z / max(float(np.linalg.norm(z)), self.zero_tol)
+        else:
+            n = float(np.sqrt(np.dot(a, a)))
+            z = self.prior_latent() if n < self.zero_tol else a / n
         if self.latent_noise > 0:
             z = z + (self.latent_noise * self._latent_rng.standard_normal(self.latent_dim)).astype(np.float32)
             z = z / max(float(np.linalg.norm(z)), self.zero_tol)

@@ -50,7 +50,8 @@ class LatentTaskEnv(gym.Env):
     """Base class of a task on the latent action space of a character.
 
     Observation = ``[state features (state_dim), task features (task_obs_dim)]``; action = a latent
-    (``Box(-1, 1, (latent_dim,))``, projected onto the unit sphere; zero = the prior's default, see
+    (``Box(-1, 1, (latent_dim,))``, projected onto the unit sphere; zero = the prior's default; with
+    the ``action_mode`` key ``prior_offset`` an offset of the prior's mean; see
     ``latent_controller.wrappers``). Episodes end on a fall or instability of the character
     (terminated), when the subclass says so (terminated) or after ``episode_seconds`` (truncated).
     The locomotion env's own goal is fixed (no resampling) and its reward is ignored.
@@ -72,7 +73,8 @@ class LatentTaskEnv(gym.Env):
         self.locomotion = LocomotionEnv(character=character, render_mode=render_mode, width=width, height=height,
                                         **(self.config.get("locomotion") or {}))
         self.controller, self.controller_source = resolve_controller(character, checkpoint)
-        self.latent_env = LatentActionWrapper(self.locomotion, self.controller)
+        self.latent_env = LatentActionWrapper(self.locomotion, self.controller, action_mode=self.config["action_mode"],
+                                              offset_scale=float(self.config["offset_scale"]))
         self.locomotion.set_goal()  # a fixed goal: no resampling (the decoder never sees it)
         self.layout = self.locomotion.layout
         self.state_dim = self.latent_env.state_dim

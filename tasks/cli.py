@@ -77,6 +77,17 @@ def build_parser(task: str) -> argparse.ArgumentParser:
     return p
 
 
+def trained_env_kwargs(model_path: Path) -> dict[str, Any]:
+    """The task keys a policy was trained with (``hyperparams.yml`` beside its zip, written by
+    training), less the controller checkpoint: evaluating it in another action mode would be a
+    silently wrong result. ``{}`` for a policy without that file (the shipped ones use the defaults)."""
+    path = model_path.parent / "hyperparams.yml"
+    if model_path.name != "model.zip" or not path.is_file():
+        return {}
+    saved = yaml.safe_load(path.read_text()) or {}
+    return {k: v for k, v in (saved.get("env_kwargs") or {}).items() if k != "checkpoint"}
+
+
 @cli_main
 def main(task: str, argv: Sequence[str] | None = None) -> dict[str, Any]:
     args = build_parser(task).parse_args(argv)
@@ -100,6 +111,7 @@ def main(task: str, argv: Sequence[str] | None = None) -> dict[str, Any]:
             raise SystemExit(f"no policy at {model_path}: train one with\n  {training_command(task, args.character)}"
                              if not args.policy else f"no policy at {model_path}")
         policy = load_policy_files(model_path)  # <stem>_vecnormalize.pkl / vecnormalize.pkl beside it
+        env_kwargs = {**trained_env_kwargs(model_path), **env_kwargs}  # e.g. the action_mode it was trained in
         try:
             _, source = resolve_controller(args.character, args.checkpoint)
         except FileNotFoundError as e:

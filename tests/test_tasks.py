@@ -275,6 +275,28 @@ def test_cli_eval_reports_and_plots(trained, ckpt, tmp_path, capsys):
     assert "--eval-only" in capsys.readouterr().out
 
 
+def test_task_action_mode_reaches_the_wrapper_and_eval_only_keeps_the_trained_one(trained, ckpt, tmp_path):
+    env = gym.make(NAV, checkpoint=ckpt, action_mode="prior_offset", offset_scale=0.3)
+    w = env.unwrapped.latent_env
+    assert (w.action_mode, w.offset_scale) == ("prior_offset", 0.3)
+    env.reset(seed=0)
+    np.testing.assert_allclose(w.latent(np.zeros(8, np.float32) + 1.0),
+                               (lambda v: v / np.linalg.norm(v))(w.prior_latent() + 0.3), rtol=1e-5)
+    env.close()
+    with pytest.raises(Exception, match="action_mode"):
+        gym.make(NAV, checkpoint=ckpt, action_mode="absolute")
+    from tasks.cli import trained_env_kwargs
+
+    out, _ = trained
+    assert trained_env_kwargs(out / "model.zip") == {}  # trained with the defaults: nothing to carry
+    saved = yaml.safe_load((out / "hyperparams.yml").read_text())
+    (tmp_path / "model.zip").write_bytes((out / "model.zip").read_bytes())
+    (tmp_path / "hyperparams.yml").write_text(yaml.safe_dump(
+        {**saved, "env_kwargs": {**saved["env_kwargs"], "action_mode": "prior_offset"}}))
+    assert trained_env_kwargs(tmp_path / "model.zip") == {"action_mode": "prior_offset"}
+    assert trained_env_kwargs(out / "best" / "best_model.zip") == {}
+
+
 def test_cli_eval_only_without_shipped_policy(ckpt, tmp_path, monkeypatch):
     from tasks import ribbon
 

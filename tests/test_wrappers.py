@@ -75,6 +75,23 @@ def test_zero_action_uses_prior_mean_and_is_finite(wrapped):
         assert np.isfinite(obs).all() and np.isfinite(wrapped.last_excitation).all()
 
 
+def test_prior_offset_mode_steers_the_prior_mean(loco, ctrl):
+    w = LatentActionWrapper(loco, ctrl, action_mode="prior_offset", offset_scale=0.2, latent_noise=0.0)
+    w.reset(seed=0)
+    prior = w.prior_latent()
+    np.testing.assert_allclose(w.latent(np.zeros(8, np.float32)), prior, atol=1e-6)  # zero: the prior's own latent
+    a = np.random.default_rng(1).uniform(-1, 1, 8).astype(np.float32)
+    z = w.latent(a)
+    want = prior + 0.2 * a
+    np.testing.assert_allclose(z, want / np.linalg.norm(want), rtol=1e-5)
+    assert not np.allclose(w.latent(0.3 * a), z)  # the size of the action matters, unlike "direction"
+    _, _, _, _, info = w.step(a)
+    np.testing.assert_allclose(info["latent"], z, rtol=1e-5)
+    for bad in ({"action_mode": "offset"}, {"offset_scale": 0.0}, {"offset_scale": float("nan")}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            LatentActionWrapper(loco, ctrl, **bad)
+
+
 def test_nan_inf_and_bad_shape_raise(wrapped):
     a = np.zeros(8, np.float32)
     a[2] = np.nan

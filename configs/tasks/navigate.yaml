@@ -10,6 +10,9 @@ default:
   progress_weight: 1.0         # reward per metre of distance decrease per step
   reach_bonus: 5.0             # one-off reward for reaching a target
   fall_penalty: 0.0            # subtracted on the step the character falls (terminated)
+  action_mode: direction         # the latent action: direction (z = a / |a|) or prior_offset
+                                 # (z = normalize(prior mean + offset_scale * a)); latent_controller/wrappers.py
+  offset_scale: 0.1              # prior_offset only: latent offset per unit of action
   locomotion: {}
 humanoid: {}
 chimanoid: {}

@@ -17,6 +17,9 @@ default:
   alive_bonus: 0.1               # per step, so that the distance term never makes falling attractive
   lap_bonus: 10.0                # one-off reward when the lap is complete (terminated)
   fall_penalty: 0.0              # subtracted on the step the character falls (terminated)
+  action_mode: direction         # the latent action: direction (z = a / |a|) or prior_offset
+                                 # (z = normalize(prior mean + offset_scale * a)); latent_controller/wrappers.py
+  offset_scale: 0.1              # prior_offset only: latent offset per unit of action
   locomotion: {}
 humanoid: {}
 chimanoid: {}
