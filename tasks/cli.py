@@ -18,7 +18,7 @@ from freemusco_envs.registration import env_id as make_env_id
 from latent_controller.file_checks import cli_main
 from tasks.controllers import CHECKPOINT_DIR_ENV, resolve_controller
 from tasks.evaluation import evaluate_navigate, evaluate_ribbon, record_video
-from tasks.plots import plot_trajectories
+from tasks.plots import plot_learning_curves, plot_trajectories
 from tasks.policies import controller_mismatch, load_policy_files, shipped_policy_paths, training_command
 from tasks.training import train
 
@@ -132,6 +132,7 @@ def main(task: str, argv: Sequence[str] | None = None) -> dict[str, Any]:
         print(f"trained {summary['train']['timesteps']} steps in {summary['train']['wall_s']:.0f} s "
               f"({summary['train']['env_steps_per_s']:.0f} env steps/s) -> {summary['train']['model']}")
         policy = load_policy_files(out / "model.zip")
+        print(f"learning curves: {plot_learning_curves({out.name: out}, out / 'learning_curves.png')}")
     try:
         if task == "navigate":
             result = evaluate_navigate(policy, eid, n_targets=args.targets, seed=args.seed + 12345, env_kwargs=env_kwargs)

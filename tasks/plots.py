@@ -1,5 +1,6 @@
-"""The top-view trajectory plot of evaluated task episodes (:func:`plot_trajectories`); matplotlib
-is imported when a plot is drawn.
+"""Plots of the tasks: the top view of evaluated episodes (:func:`plot_trajectories`) and PPO's
+learning curves of training runs (:func:`plot_learning_curves`); matplotlib is imported when a plot
+is drawn.
 """
 
 from __future__ import annotations
@@ -50,5 +51,78 @@ def plot_trajectories(task: str, result: Mapping[str, Any], path: str | os.PathL
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def read_monitors(run_dir: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A training run's episodes from ``OUT/monitor/*.monitor.csv``, in the order they ended:
+    ``steps`` (env steps done by all envs when it ended, estimated from the episode lengths), ``r``,
+    ``l`` and the task's keywords (navigate: ``reached``, ``failed``; ribbon: ``lap_fraction``)."""
+    import csv
+
+    rows: list[dict[str, float]] = []
+    for f in sorted(Path(run_dir, "monitor").glob("*.monitor.csv")):
+        with open(f) as fh:
+            fh.readline()  # the JSON header line
+            rows += [{k: float(v) for k, v in r.items() if v not in ("", None)} for r in csv.DictReader(fh)]
+    if not rows:
+        raise FileNotFoundError(f"no episodes in {Path(run_dir, 'monitor')} (*.monitor.csv)")
+    rows.sort(key=lambda r: r["t"])
+    out = {k: np.array([r.get(k, np.nan) for r in rows]) for k in rows[0]}
+    out["steps"] = np.cumsum(out["l"])
+    return out
+
+
+def read_scalars(run_dir: str | os.PathLike, tags: tuple[str, ...] = ("train/approx_kl", "train/clip_fraction")
+                 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """SB3's TensorBoard scalars of a run (``OUT/tb/*/events*``): tag -> (env steps, values)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for events in sorted(Path(run_dir, "tb").glob("*/events.out.tfevents.*")):
+        acc = EventAccumulator(str(events), size_guidance={"scalars": 0})
+        acc.Reload()
+        for tag in tags:
+            if tag in acc.Tags().get("scalars", []):
+                ev = acc.Scalars(tag)
+                out[tag] = (np.array([e.step for e in ev]), np.array([e.value for e in ev]))
+    return out
+
+
+def plot_learning_curves(runs: Mapping[str, str | os.PathLike], path: str | os.PathLike, window: int = 20) -> Path:
+    """PNG of PPO runs side by side against env steps: the task's success per episode (navigate:
+    share of targets reached; ribbon: lap fraction) and the return, as a moving average over
+    ``window`` episodes, and PPO's approx. KL and clip fraction per update."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 4, figsize=(18, 3.8))
+    for label, run in runs.items():
+        ep = read_monitors(run)
+        if "reached" in ep:
+            success, what = ep["reached"] / np.maximum(ep["reached"] + ep["failed"], 1), "targets reached (share)"
+        else:
+            success, what = ep.get("lap_fraction", np.full_like(ep["r"], np.nan)), "lap fraction"
+        k = np.ones(min(window, len(ep["r"]))) / min(window, len(ep["r"]))
+        for ax, y in ((axes[0], success), (axes[1], ep["r"])):
+            ax.plot(ep["steps"][len(k) - 1:], np.convolve(y, k, mode="valid"), label=label)
+        for ax, tag in zip(axes[2:], ("train/approx_kl", "train/clip_fraction")):
+            x, y = read_scalars(run).get(tag, (np.array([]), np.array([])))
+            ax.plot(x, np.maximum(y, 1e-8) if tag == "train/approx_kl" else y, label=label)  # KL: log axis
+        axes[0].set_ylabel(what)
+    for ax, title in zip(axes, (f"success (mean of {window} episodes)", f"return (mean of {window} episodes)",
+                                "approx. KL per update", "clip fraction per update")):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    axes[2].set_yscale("log")  # one runaway update (KL >> 1) would flatten the rest
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -297,6 +297,23 @@ def test_task_action_mode_reaches_the_wrapper_and_eval_only_keeps_the_trained_on
     assert trained_env_kwargs(out / "best" / "best_model.zip") == {}
 
 
+def test_learning_curves_of_a_training_run(trained, tmp_path, capsys):
+    from tasks import curves
+
+    out, _ = trained
+    ep = plots.read_monitors(out)
+    assert len(ep["r"]) >= 1 and {"reached", "failed"} <= set(ep) and (np.diff(ep["steps"]) > 0).all()
+    assert ep["steps"][-1] <= 64 + 2000  # the episodes that ended within the 64 training steps
+    kl = plots.read_scalars(out)["train/approx_kl"]
+    assert len(kl[0]) >= 1 and np.isfinite(kl[1]).all()  # 64 steps / n_steps 32: updates logged as they end
+    png = curves.main([str(out), "--labels", "tiny", "--out", str(tmp_path / "c.png")])
+    assert png.stat().st_size > 5000
+    for argv, what in (([str(tmp_path)], "not a task training folder"), ([str(out), str(out), "--labels", "a", "a"], "distinct")):
+        with pytest.raises(SystemExit):
+            curves.main(argv + ["--out", str(tmp_path / "x.png")])
+        assert what in capsys.readouterr().err
+
+
 def test_cli_eval_only_without_shipped_policy(ckpt, tmp_path, monkeypatch):
     from tasks import ribbon
 
