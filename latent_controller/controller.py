@@ -132,13 +132,16 @@ class _NumpyInference:
     def norm_state(self, s: np.ndarray) -> np.ndarray:
         return np.clip((s - self.s_mean) / self.s_std, -self.s_clip, self.s_clip)
 
-    def encode(self, obs: np.ndarray, noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        s = self.norm_state(obs[:, : self.sd])
-        g = np.clip((obs[:, self.sd :] - self.g_mean) / self.g_std, -self.g_clip, self.g_clip)
+    def prior_mean(self, s: np.ndarray) -> np.ndarray:
         mu = self._mlp(s, self.prior)
         if self.unit_prior:
             mu = mu / np.maximum(np.linalg.norm(mu, axis=1, keepdims=True), self.eps)
-        z = mu + self._mlp(np.concatenate([s, g], 1), self.post)
+        return mu
+
+    def encode(self, obs: np.ndarray, noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        s = self.norm_state(obs[:, : self.sd])
+        g = np.clip((obs[:, self.sd :] - self.g_mean) / self.g_std, -self.g_clip, self.g_clip)
+        z = self.prior_mean(s) + self._mlp(np.concatenate([s, g], 1), self.post)
         if noise is not None:
             z = z + noise
         z = z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), self.eps)
@@ -378,6 +381,16 @@ class LatentController(nn.Module):
         noise = self._noise(len(x))
         z = fast.encode(x, noise)[1] if fast is not None else self._encode_t(self._tensor(x), noise)[1]
         return self._out(z, single)
+
+    @torch.inference_mode()
+    def prior_mean(self, state: np.ndarray) -> np.ndarray:
+        """State features -> the prior's mean latent(s) ``mu_prior(s)``: what the controller does
+        without a goal (unit norm when the prior is on the sphere, ``networks.unit_prior``)."""
+        s, single = self._array(state, self.state_dim, "state")
+        fast = self._numpy_path(len(s))
+        if fast is not None:
+            return self._out(fast.prior_mean(fast.norm_state(s)), single)
+        return self._out(self.prior(self.state_norm(self._tensor(s))), single)
 
     @torch.inference_mode()
     def decode(self, state: np.ndarray, z: np.ndarray) -> np.ndarray:

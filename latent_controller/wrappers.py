@@ -51,7 +51,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
 from gymnasium import spaces
 
 from latent_controller.controller import LatentController
@@ -110,13 +109,10 @@ class LatentActionWrapper(gym.ActionWrapper):
             raise RuntimeError("call reset() before step()")
         return self._state
 
-    @torch.inference_mode()
     def prior_latent(self, state: np.ndarray | None = None) -> np.ndarray:
         """Unit-norm prior mean latent ``mu_prior(s) / |mu_prior(s)|`` (the zero-action default)."""
-        c = self.controller
         s = self.state if state is None else np.asarray(state, np.float32)
-        t = torch.from_numpy(np.ascontiguousarray(s[None])).to(c.state_norm.mean.device)
-        mu = c.prior(c.state_norm(t))[0].detach().cpu().numpy().astype(np.float32)
+        mu = np.asarray(self.controller.prior_mean(s), np.float32)
         n = float(np.linalg.norm(mu))
         if not np.isfinite(n) or n < self.zero_tol:  # degenerate prior: any fixed direction will do
             mu = np.zeros(self.latent_dim, np.float32)

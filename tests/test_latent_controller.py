@@ -1,6 +1,5 @@
 """LatentController: numpy API, fast path, checkpoints and env checks."""
 
-import time
 from types import SimpleNamespace
 
 import gymnasium as gym
@@ -63,9 +62,12 @@ def test_numpy_fast_path_equals_torch_path(unit_prior):
 
     def both():
         c.numpy_max_batch = 4
-        fast = c.act(obs), c.act(obs[0]), c.encode(obs)
+        fast = c.act(obs), c.act(obs[0]), c.encode(obs), c.prior_mean(obs[:, : c.state_dim]), c.prior_mean(obs[0, : c.state_dim])
         c.numpy_max_batch = 0
-        slow = c.act(obs), c.act(obs[0]), c.encode(obs)
+        slow = c.act(obs), c.act(obs[0]), c.encode(obs), c.prior_mean(obs[:, : c.state_dim]), c.prior_mean(obs[0, : c.state_dim])
+        assert slow[3].shape == (3, c.latent_dim) and slow[4].shape == (c.latent_dim,)
+        if unit_prior:
+            np.testing.assert_allclose(np.linalg.norm(slow[3], axis=1), 1.0, rtol=1e-5)
         for f, s in zip(fast, slow):
             np.testing.assert_allclose(f, s, atol=1e-5)
         return slow[0]
@@ -129,21 +131,20 @@ def test_real_env_roundtrip_and_other_character(tmp_path):
     other.close()
 
 
-def test_act_speed_single_obs():
-    """Target >= 1000 calls/s with 256-unit nets on one core; asserted loosely (shared machine)."""
+def test_single_observations_take_the_numpy_path():
+    """act() on one observation runs the float32 numpy copy with BLAS on one thread (torch's per-op
+    overhead dominates there; throughput: benchmarks/bench_inference.py), not torch."""
     limit_threads(1)
     env = fake_env(nb=20, nm=120)
     c = LatentController.from_env(env, {"hidden": 256}).eval()
     obs = np.random.default_rng(0).normal(size=c.state_dim + c.goal_dim).astype(np.float32)
-    for _ in range(20):
-        c.act(obs)
-    n = 300
-    t = time.perf_counter()
-    for _ in range(n):
-        c.act(obs)
-    rate = n / (time.perf_counter() - t)
-    print(f"act(): {rate:.0f} calls/s")
-    assert rate > 300
+    assert c._numpy_path(1) is not None and c._numpy_path(c.numpy_max_batch + 1) is None
+    calls = []
+    original = c.decoder.forward
+    c.decoder.forward = lambda *a, **k: calls.append(1) or original(*a, **k)
+    c.act(obs)
+    c.prior_mean(obs[: c.state_dim])
+    assert calls == []  # the torch decoder was not called
 
 
 def test_latent_effect_is_zero_only_for_a_decoder_that_ignores_z():

@@ -1,7 +1,6 @@
 """LatentActionWrapper: spaces, unit-sphere projection, zero/NaN actions, observation, speed;
 and the latent_controller.sample CLI."""
 
-import time
 
 import gymnasium as gym
 import numpy as np
@@ -119,24 +118,18 @@ def test_checkpoint_path_accepted(loco, ctrl, tmp_path):
     assert w.latent_dim == 8 and obs.shape == (loco.state_dim,)
 
 
-def test_speed_with_full_size_decoder(loco):
-    """Target >= 300 env steps/s with the full-size decoder on one core; asserted loosely (shared CPU)."""
+def test_full_size_decoder_steps_in_both_action_modes(loco):
+    """The full-size decoder in the loop, both action modes (throughput: benchmarks/bench_inference.py)."""
     limit_threads(1)
     c = LatentController.from_env(loco, {}).eval()
-    w = LatentActionWrapper(loco, c)
-    w.reset(seed=0)
-    a = np.random.default_rng(0).uniform(-1, 1, (200, c.latent_dim)).astype(np.float32)
-    for i in range(10):
-        w.step(a[i])
-    t, n = time.perf_counter(), 0
-    for x in a:
-        _, _, term, trunc, _ = w.step(x)
-        n += 1
-        if term or trunc:
-            w.reset()
-    rate = n / (time.perf_counter() - t)
-    print(f"LatentActionWrapper(chimanoid): {rate:.0f} env steps/s")
-    assert rate > 100
+    for mode in ("direction", "prior_offset"):
+        w = LatentActionWrapper(loco, c, action_mode=mode)
+        w.reset(seed=0)
+        for a in np.random.default_rng(0).uniform(-1, 1, (20, c.latent_dim)).astype(np.float32):
+            obs, _, term, trunc, info = w.step(a)
+            assert np.isfinite(obs).all() and abs(np.linalg.norm(info["latent"]) - 1) < 1e-5
+            if term or trunc:
+                w.reset()
 
 
 def test_sample_cli_writes_video(loco, ctrl, tmp_path):
