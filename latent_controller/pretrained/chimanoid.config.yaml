@@ -4,17 +4,14 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-    goal_ranges:
-      speed:
-      - 0.0
-      - 2.0
 seed: 0
 device: cpu
 torch_threads: 1
 bf16: false
+flush_denormal: true
 networks:
   latent_dim: 64
-  sigma: 0.3
+  sigma: 0.05
   hidden: 256
   prior_layers: 3
   posterior_layers: 3
@@ -25,7 +22,8 @@ networks:
   min_std: 0.01
   goal_min_std: 0.1
   latent_eps: 1.0e-06
-  initial_excitation: null
+  unit_prior: true
+  initial_excitation: 0.05
 world_model:
   hidden: 256
   layers: 4
@@ -39,21 +37,26 @@ world_model:
   activation: analytic
 policy:
   lr: 0.001
-  horizon: 24
+  horizon: 12
+  start_states:
+    min_steps_to_terminal: null
+    reset_share: 0.25
+    reset_pool: 256
   batch: 64
   minibatches: 2
   gamma: 0.95
   grad_clip: 1.0
+  state_grad_clip: null
   sample_latent: true
   start_iteration: 5
   kl:
-    start: 0.009
-    end: 0.09
+    start: 0.00025
+    end: 0.0025
     ramp_iterations: 4000
 objective:
   terms:
     vel:
-      weight: 1.0
+      weight: 1.5
       form: averaged
     dir:
       weight: 0.5
@@ -62,7 +65,7 @@ objective:
       weight: 2.0
       form: step
     up:
-      weight: 0.5
+      weight: 2.0
       form: averaged
     pose:
       weight: 0.05
@@ -70,22 +73,70 @@ objective:
     energy:
       weight: 0.1
       form: step
+  height_target_fraction: 0.95
   action_l2: 0.001
   action_l1: 0.01
+value:
+  enabled: true
+  hidden: 256
+  layers: 3
+  lr: 0.001
+  gamma: 0.97
+  batch: 256
+  minibatches: 4
+  tau: 0.01
+  grad_clip: 1.0
+  weight_step: 2.0
+  weight_end: 2.0
+critic:
+  enabled: false
+  hidden: 256
+  layers: 3
+  lr: 0.001
+  nstep: 8
+  batch: 256
+  minibatches: 4
+  tau: 0.01
+  grad_clip: 1.0
+  weight: 1.0
+  warmup_iterations: 0
+  ramp_iterations: 0
+curriculum:
+  enabled: true
+  speed_start: 0.5
+  widen_on: falls
+  speed_step: 0.02
+  energy_step: 0.01
+  fall_threshold: 1000
+  ema: 0.05
+  probe_stand_up: 0.75
+  probe_walk_up: 0.75
+  probe_speed_step: 0.25
+  probe_energy_step: 0.25
+probe:
+  every_minutes: 4
+  episodes: 4
+  seconds: 10.0
+  walk_speed: 1.0
+  turn_range: 0.0
+  stand_drift_weight: 0.5
 goals:
   speed:
-  - 0.0
-  - 2.0
-  p_stand: 0.3
-  direction_range: 3.14159
+  - 0
+  - 1.6
+  p_stand: 0.1
+  direction_range: 0.5
   p_independent_facing: 0.2
   energy: null
   p_rest_posture: 0.5
 collection:
   steps_per_iteration: 1024
+  collector: local
   num_envs: 8
   num_workers: 1
-  action_noise: 0.05
+  ray_address: null
+  overlap: false
+  action_noise: 0.02
   prior_prob: 0.4
   warmup_steps: 4096
 buffer:
@@ -94,4 +145,6 @@ logging:
   save_every_minutes: 5.0
   print_every: 10
   tensorboard: true
-  save_buffer: false
+  save_best_state: true
+  keep_best: 4
+  save_buffer: float16
