@@ -111,8 +111,9 @@ def plot_learning_curves(runs: Mapping[str, str | os.PathLike], path: str | os.P
         k = np.ones(min(window, len(ep["r"]))) / min(window, len(ep["r"]))
         for ax, y in ((axes[0], success), (axes[1], ep["r"])):
             ax.plot(ep["steps"][len(k) - 1:], np.convolve(y, k, mode="valid"), label=label)
+        scalars = read_scalars(run)
         for ax, tag in zip(axes[2:], ("train/approx_kl", "train/clip_fraction")):
-            x, y = read_scalars(run).get(tag, (np.array([]), np.array([])))
+            x, y = scalars.get(tag, (np.array([]), np.array([])))
             ax.plot(x, np.maximum(y, 1e-8) if tag == "train/approx_kl" else y, label=label)  # KL: log axis
         axes[0].set_ylabel(what)
     for ax, title in zip(axes, (f"success (mean of {window} episodes)", f"return (mean of {window} episodes)",
