@@ -125,17 +125,19 @@ def _config_of(checkpoint: Path, out: Path) -> Path:
     return out / "config.yaml"
 
 
-def keep_best(out: Path, iteration: int, keep: int) -> list[Path]:
-    """Copy ``best.pt`` (and ``best_state.pt``) to ``best-ITER.pt`` (``best_state-ITER.pt``) and drop
-    all but the ``keep`` latest such copies: a later best by the short probe is not always the better
-    controller by the milestones, and the one shipped must keep its state. Returns the kept copies."""
+def keep_best(out: Path, iteration: int, keep: int, with_state: bool = True) -> list[Path]:
+    """Copy ``best.pt`` (and, ``with_state``, ``best_state.pt``) to ``best-ITER.pt``
+    (``best_state-ITER.pt``) and drop all but the ``keep`` latest such copies: a later best by the
+    short probe is not always the better controller by the milestones, and the one shipped must
+    keep its state. Returns the kept copies."""
     if keep <= 0:
         return []
-    for name in ("best", "best_state"):
+    names = ("best", "best_state") if with_state else ("best",)  # an old best_state.pt is not this best's
+    for name in names:
         if (out / f"{name}.pt").exists():
             shutil.copy2(out / f"{name}.pt", out / f"{name}-{iteration:06d}.pt")
     kept: list[Path] = []
-    for name in ("best", "best_state"):
+    for name in names:
         copies = sorted(out.glob(f"{name}-[0-9]*.pt"))
         for old in copies[:-keep]:
             old.unlink()
@@ -257,7 +259,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                                                                      "elapsed_s": trainer.elapsed_s})
                     if cfg["logging"]["save_best_state"]:  # resumable from the best point (--resume-from)
                         trainer.save(str(out / "best_state.pt"))
-                    keep_best(out, trainer.iteration, int(cfg["logging"]["keep_best"]))
+                    keep_best(out, trainer.iteration, int(cfg["logging"]["keep_best"]), cfg["logging"]["save_best_state"])
                 if bar is None:
                     print(f"probe it {trainer.iteration}: stand {last['probe/stand_time_up']:.2f}s "
                           f"walk {last['probe/walk_time_up']:.2f}s (err {last['probe/walk_speed_error']:.2f}) "

@@ -19,7 +19,8 @@ from latent_controller.file_checks import cli_main
 from tasks.controllers import CHECKPOINT_DIR_ENV, resolve_controller
 from tasks.evaluation import evaluate_navigate, evaluate_ribbon, record_video
 from tasks.plots import plot_learning_curves, plot_trajectories
-from tasks.policies import controller_mismatch, load_policy_files, shipped_policy_paths, training_command
+from tasks.policies import (controller_mismatch, load_policy_files, shipped_policy_paths, trained_env_kwargs,
+                            training_command)
 from tasks.training import train
 
 
@@ -75,17 +76,6 @@ def build_parser(task: str) -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-tensorboard", action="store_true")
     return p
-
-
-def trained_env_kwargs(model_path: Path) -> dict[str, Any]:
-    """The task keys a policy was trained with (``hyperparams.yml`` beside its zip, written by
-    training), less the controller checkpoint: evaluating it in another action mode would be a
-    silently wrong result. ``{}`` for a policy without that file (the shipped ones use the defaults)."""
-    path = model_path.parent / "hyperparams.yml"
-    if model_path.name != "model.zip" or not path.is_file():
-        return {}
-    saved = yaml.safe_load(path.read_text()) or {}
-    return {k: v for k, v in (saved.get("env_kwargs") or {}).items() if k != "checkpoint"}
 
 
 @cli_main

@@ -3,7 +3,8 @@ VecNormalize ``.pkl``), loading a PPO zip as a deterministic ``policy(obs) -> ac
 (:class:`Policy`, :func:`load_policy`, :func:`load_policy_files`; a file that is no PPO zip or
 VecNormalize pickle raises ``latent_controller.file_checks.BadFileError`` naming it), and the
 checks that a policy fits an env (:func:`check_policy_spaces`) and the low-level controller it was
-trained with (:func:`controller_mismatch`). Stable-Baselines3 is imported when a policy is loaded.
+trained with (:func:`controller_mismatch`), read from the records training wrote beside it
+(:func:`beside_policy`, :func:`trained_env_kwargs`). Stable-Baselines3 is imported when a policy is loaded.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import yaml
 
 from freemusco_envs.registration import env_id as make_env_id
 from latent_controller.file_checks import BadFileError, check_zip, read_pickle
@@ -153,19 +155,38 @@ def check_policy_spaces(policy: Any, env: gym.Env) -> None:
             raise BadFileError(source, problem) if source else ValueError(problem)  # a policy file: name it
 
 
+def beside_policy(model_path: str | os.PathLike, name: str) -> Path | None:
+    """The record ``name`` (``train.json``, ``hyperparams.yml``) that training wrote for a policy:
+    ``<stem>.<name>`` beside a shipped zip (``tasks/pretrained``), else ``<name>`` in a training
+    output folder beside its ``model.zip``; None when there is none."""
+    mp = Path(model_path)
+    for path in (mp.with_name(f"{mp.stem}.{name}"), mp.parent / name if mp.name == "model.zip" else None):
+        if path is not None and path.is_file():
+            return path
+    return None
+
+
 def controller_mismatch(model_path: str | os.PathLike, controller_source: str) -> str | None:
     """A warning when the ``train.json`` beside a policy names a low-level controller whose file
     hash differs from the one the env now uses (the policy's latents would mean other motions)."""
-    mp = Path(model_path)
-    for meta in (mp.with_suffix(".json"), mp.parent / "train.json"):
-        if meta.is_file():
-            try:
-                want = json.loads(meta.read_text()).get("controller_sha256")
-            except (OSError, ValueError):
-                return None
-            have = file_sha256(controller_source)
-            if want and have and want != have:
-                return (f"warning: the policy was trained with another low-level controller (sha256 {want[:12]}…) "
-                        f"than {controller_source} ({have[:12]}…)")
-            return None
+    meta = beside_policy(model_path, "train.json")
+    if meta is None:
+        return None
+    try:
+        want = json.loads(meta.read_text()).get("controller_sha256")
+    except (OSError, ValueError):
+        return None
+    have = file_sha256(controller_source)
+    if want and have and want != have:
+        return (f"warning: the policy was trained with another low-level controller (sha256 {want[:12]}…) "
+                f"than {controller_source} ({have[:12]}…)")
     return None
+
+
+def trained_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any]:
+    """The task keys a policy was trained with (``env_kwargs`` of its ``hyperparams.yml``), less the
+    controller checkpoint: evaluating it in another action mode would be a silently wrong result.
+    ``{}`` for a policy without that record."""
+    path = beside_policy(model_path, "hyperparams.yml")
+    saved = (yaml.safe_load(path.read_text()) or {}) if path is not None else {}
+    return {k: v for k, v in (saved.get("env_kwargs") or {}).items() if k != "checkpoint"}

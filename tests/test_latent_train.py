@@ -91,6 +91,9 @@ def test_keep_best_keeps_the_last_n_bests_and_their_states(tmp_path):
                                                           "best_state-000120.pt", "best_state-000300.pt", "best_state.pt"]
     assert (tmp_path / "best_state-000120.pt").read_bytes() == b"state 120"
     assert keep_best(tmp_path, 400, keep=0) == [] and not (tmp_path / "best-000400.pt").exists()
+    kept = keep_best(tmp_path, 500, keep=2, with_state=False)  # a run without best states: no stale copy
+    assert (tmp_path / "best-000500.pt").exists() and not (tmp_path / "best_state-000500.pt").exists()
+    assert all(p.name.startswith("best-") for p in kept)
 
 
 def _opt_steps(path):

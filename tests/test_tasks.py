@@ -285,7 +285,7 @@ def test_task_action_mode_reaches_the_wrapper_and_eval_only_keeps_the_trained_on
     env.close()
     with pytest.raises(Exception, match="action_mode"):
         gym.make(NAV, checkpoint=ckpt, action_mode="absolute")
-    from tasks.cli import trained_env_kwargs
+    from tasks.policies import trained_env_kwargs
 
     out, _ = trained
     assert trained_env_kwargs(out / "model.zip") == {}  # trained with the defaults: nothing to carry
@@ -295,6 +295,9 @@ def test_task_action_mode_reaches_the_wrapper_and_eval_only_keeps_the_trained_on
         {**saved, "env_kwargs": {**saved["env_kwargs"], "action_mode": "prior_offset"}}))
     assert trained_env_kwargs(tmp_path / "model.zip") == {"action_mode": "prior_offset"}
     assert trained_env_kwargs(out / "best" / "best_model.zip") == {}
+    (tmp_path / "Shipped-v0.zip").write_bytes((out / "model.zip").read_bytes())  # the shipped naming: <stem>.<record>
+    (tmp_path / "Shipped-v0.hyperparams.yml").write_text(yaml.safe_dump({"env_kwargs": {"offset_scale": 0.3}}))
+    assert trained_env_kwargs(tmp_path / "Shipped-v0.zip") == {"offset_scale": 0.3}
 
 
 def test_learning_curves_of_a_training_run(trained, tmp_path, capsys):
@@ -357,6 +360,10 @@ def test_controller_mismatch_warning(trained, ckpt, tmp_path):
     LatentController.from_env(loco, SMALL).save(tmp_path / "other.pt")
     loco.close()
     assert "another low-level controller" in policies.controller_mismatch(out / "model.zip", str(tmp_path / "other.pt"))
+    (tmp_path / "Shipped-v0.zip").write_bytes((out / "model.zip").read_bytes())  # shipped: <stem>.train.json beside it
+    (tmp_path / "Shipped-v0.train.json").write_text((out / "train.json").read_text())
+    assert policies.controller_mismatch(tmp_path / "Shipped-v0.zip", ckpt) is None
+    assert "another low-level controller" in policies.controller_mismatch(tmp_path / "Shipped-v0.zip", str(tmp_path / "other.pt"))
     policy = load_policy(NAV, path=out)
     with pytest.raises(ValueError, match="does not match"):  # a policy for another latent size
         policies.check_policy_spaces(policy, gym.make(NAV, checkpoint=ckpt, reach_radius=0.5).unwrapped.latent_env)
