@@ -104,7 +104,8 @@ def test_evaluate_end_to_end_constant_policy(tmp_path):
         speeds=(1.0,), settle_s=0.06, track_s=0.3, track_window_s=0.15, facing_walk_s=0.15,
         facing_window_s=0.09, turn_angles_deg=(90.0,), turn_timeout_s=0.15, turn_hold_s=0.06,
         robust_episodes=2, robust_episode_s=0.3, robust_switch_s=(0.09, 0.15), gait_speeds=(1.3,),
-        gait_s=0.3, gait_window_s=0.15, latent_n=2, latent_hold_s=0.15, throughput_steps=20,
+        gait_s=0.3, gait_window_s=0.15, posture_speeds=(0.0,), posture_s=0.3, posture_window_s=0.15,
+        posture_episodes=1, latent_n=2, latent_hold_s=0.15, throughput_steps=20,
     )
     calls = []
 
@@ -118,13 +119,15 @@ def test_evaluate_end_to_end_constant_policy(tmp_path):
     env.close()
     data = json.loads((tmp_path / "metrics.json").read_text())
     for key in ("character", "checkpoint", "speed_tracking", "direction", "robustness", "energy_gait",
-                "latent_space", "throughput", "targets"):
+                "posture", "latent_space", "throughput", "targets"):
         assert key in data
     assert data["character"] == "humanoid" and m["checkpoint"] == "constant"
     assert len(data["speed_tracking"]["per_speed"]) == 1
     assert data["robustness"]["episodes"] == 2
     assert len(data["energy_gait"]["conditions"]) == 2
     assert all(c["metabolic_rate_wkg"] > 0 for c in data["energy_gait"]["conditions"])
+    assert [c["condition"] for c in data["posture"]["summary"]] == ["crouch", "right_leg_bent", "bent_elbows"]
+    assert (tmp_path / "posture.png").stat().st_size > 0
     assert data["latent_space"]["n"] == 2 and calls
     assert data["throughput"]["steps_per_s"] > 0
     for t in data["targets"].values():
@@ -156,3 +159,61 @@ def test_step_lengths_empty_window():
 
     a, b = gait.step_lengths(np.zeros(0, bool), np.zeros(0, bool), np.zeros((0, 3)), np.zeros((0, 3)))
     assert a.size == 0 and b.size == 0
+
+
+def test_shipped_posture_conditions_fit_their_characters():
+    """Every condition in configs/evaluation/postures.yaml names real pose joints within range."""
+    from latent_controller.evaluation import make_env
+    from latent_controller.evaluation.config import posture_conditions
+
+    for character in ("humanoid", "chimanoid", "ostrich"):
+        conds = posture_conditions(character)
+        assert len(conds) >= 3
+        u = make_env(character).unwrapped
+        for targets in conds.values():
+            goal = u.goal_ranges_obj.make({"pose": targets}, u.rest_pose)
+            assert not np.allclose(goal.pose, u.rest_pose)
+
+
+def test_posture_conditions_bad_file(tmp_path):
+    from freemusco_envs.config import ConfigError
+    from latent_controller.evaluation.config import posture_conditions
+
+    f = tmp_path / "p.yaml"
+    f.write_text("humanoid:\n  crouch: {knee_r: bent}\n")
+    with pytest.raises(ConfigError, match="humanoid.crouch"):
+        posture_conditions("humanoid", f)
+    f.write_text("humanoid:\n  crouch: 0.5\n")
+    with pytest.raises(ConfigError, match="humanoid.crouch"):
+        posture_conditions("humanoid", f)
+    assert posture_conditions("ostrich", f) == {}
+
+
+def test_posture_response_follows_what_the_policy_does():
+    """A policy that flexes the elbows only while bent elbows are asked: the measure sees the
+    elbows respond (response > 0.3, error below the rest-goal episode's) and a crouch ignored."""
+    from latent_controller.evaluation import EvalConfig, make_env
+    from latent_controller.evaluation.measures import measure_posture
+
+    env = make_env("humanoid")
+    u = env.unwrapped
+    names = [u.model.actuator(i).name for i in range(u.model.nu)]
+    flex = np.array([n.startswith(("biceps", "brachialis")) for n in names])
+    elbow = list(u.goal_ranges["pose"]).index("elbow_r")
+
+    def policy(obs):
+        a = np.full(u.model.nu, 0.05, np.float32)
+        if u.goal.pose[elbow] > 1.0:
+            a[flex] = 1.0
+        return a
+
+    cfg = EvalConfig(settle_s=0.1, posture_speeds=(0.0,), posture_s=0.6, posture_window_s=0.2, posture_episodes=1)
+    conds = {"bent_elbows": {"elbow_r": 1.57, "elbow_l": 1.57}, "crouch": {"knee_r": 0.9, "knee_l": 0.9}}
+    res = measure_posture(env, policy, cfg, conds)
+    by = {c["condition"]: c for c in res["summary"]}
+    assert by["bent_elbows"]["falls"] == 0 and by["bent_elbows"]["response"]["mean"] > 0.3
+    assert by["bent_elbows"]["error_asked_rad"]["mean"] < by["bent_elbows"]["error_rest_goal_rad"]["mean"]
+    assert abs(by["crouch"]["response"]["mean"]) < 0.05
+    with pytest.raises(ValueError, match="posture condition 'bad'.*elbow_x"):
+        measure_posture(env, policy, cfg, {"bad": {"elbow_x": 1.0}})
+    env.close()

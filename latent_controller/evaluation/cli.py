@@ -39,7 +39,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m latent_controller.evaluate",
         description="Evaluate a FreeMusco controller in the real simulator: speed tracking, direction and "
-                    "turning, robustness to goal switches, energy and gait, latent space, throughput.",
+                    "turning, robustness to goal switches, energy and gait, runtime target posture, latent space, "
+                    "throughput.",
     )
     p.add_argument("--character", required=True, help="character name (humanoid, chimanoid, ostrich, ...)")
     p.add_argument("--checkpoint", default=None, help="LatentController checkpoint (.pt); default: the pretrained one")

@@ -1,6 +1,6 @@
 """Each measure of a controller, as a function of an env and a ``policy(obs) -> excitations``: speed
-tracking, facing and turning, robustness to goal switches (fall rate), energy and gait, the latent
-space (random unit latents through ``decode``) and throughput. Every number comes from a
+tracking, facing and turning, robustness to goal switches (fall rate), energy and gait, runtime
+target posture, the latent space (random unit latents through ``decode``) and throughput. Every number comes from a
 :class:`~latent_controller.evaluation.runner.Trace` of the real simulator, never from a world model.
 """
 
@@ -227,6 +227,89 @@ def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, pro
                                       and hi["metabolic_rate_wkg"] > lo["metabolic_rate_wkg"])
     return {"energy_levels": list(levels), "window_s": cfg.gait_window_s, "effectors": list(r.names), "conditions": conds,
             "energy_monotone": monotone, "_traces": traces}
+
+
+def _held_angles(r: Runner, goal: dict, qadr: np.ndarray, cfg: EvalConfig, seed: int) -> dict:
+    """Stand ``settle_s`` at the rest pose, then ask ``goal`` (along the initial heading) for
+    ``posture_s``: the pose joints' mean angles over the last ``posture_window_s``, the achieved
+    speed and whether it fell."""
+    r.reset(seed)
+    ok = r.run(r.steps(cfg.settle_s))
+    r.set_goal(direction=r.yaw0, **goal)
+    tr = r.trace()
+    angles = []
+    n = r.steps(cfg.posture_s)
+    while ok and len(tr) < n:
+        ok = r.run(1, tr)
+        angles.append(r.u.data.qpos[qadr].copy())
+    w = tr.window(cfg.posture_window_s)
+    held = np.asarray(angles)[w] if angles else np.zeros((0, qadr.size))
+    return {"fell": not ok, "angles": held.mean(0) if len(held) else np.full(qadr.size, np.nan),
+            "speed": _window_speeds(tr, cfg.posture_window_s)["speed_disp"]}
+
+
+def measure_posture(env, policy: Policy, cfg: EvalConfig, conditions: dict[str, dict[str, float]],
+                    seed: int = 0, progress=None) -> dict:
+    """Runtime target posture: for each named condition (joint -> target angle; the other joints
+    of the goal pose at rest) and each of ``posture_speeds``, ``posture_episodes`` episodes ask the
+    posture and, from the same reset seed, the rest pose. Per condition: the targeted joints' held
+    angles both ways, the error to the target both ways (mean |angle - target|, rad) and the
+    response, the share of the asked change (target - rest) that the held angle realised, from
+    the rest-goal episode's angle (1: reached, 0: ignored). Episodes that fell are left out of the
+    means and counted in ``falls``."""
+    r = Runner(env, policy)
+    u = r.u
+    joints = list(u.goal_ranges["pose"])
+    index = {n: i for i, n in enumerate(joints)}
+    qadr = np.array([u.model.joint(n).qposadr[0] for n in joints], dtype=int)
+    rest = np.asarray(u.rest_pose, dtype=float)
+    for name, targets in conditions.items():  # a bad joint or angle fails before anything runs
+        try:
+            u.goal_ranges_obj.make({"pose": targets}, u.rest_pose)
+        except ValueError as e:
+            raise ValueError(f"posture condition '{name}': {e}") from None
+    rows = []
+    for v in cfg.posture_speeds:
+        for ep in range(cfg.posture_episodes):
+            at_rest = _held_angles(r, {"speed": float(v)}, qadr, cfg, seed + ep)
+            for name, targets in conditions.items():
+                asked = _held_angles(r, {"speed": float(v), "pose": targets}, qadr, cfg, seed + ep)
+                idx = [index[j] for j in targets]
+                tgt = np.array([targets[j] for j in targets])
+                change = tgt - rest[idx]
+                rows.append({
+                    "condition": name, "speed_goal": float(v), "episode": ep, "joints": list(targets),
+                    "target": tgt.tolist(), "rest_pose": rest[idx].tolist(),
+                    "held_asked": asked["angles"][idx].tolist(), "held_rest_goal": at_rest["angles"][idx].tolist(),
+                    "fell": asked["fell"], "fell_rest_goal": at_rest["fell"],
+                    "error_asked_rad": float(np.mean(np.abs(asked["angles"][idx] - tgt))),
+                    "error_rest_goal_rad": float(np.mean(np.abs(at_rest["angles"][idx] - tgt))),
+                    "response": float(np.mean((asked["angles"][idx] - at_rest["angles"][idx]) / np.where(
+                        np.abs(change) > 1e-6, change, np.nan))),
+                    "speed_asked": asked["speed"], "speed_rest_goal": at_rest["speed"],
+                })
+                if progress is not None:
+                    progress.update(1)
+    summary = []
+    for name in conditions:
+        for v in cfg.posture_speeds:
+            eps = [x for x in rows if x["condition"] == name and x["speed_goal"] == float(v)]
+            up = [x for x in eps if not x["fell"] and not x["fell_rest_goal"]]
+
+            def stat(key: str) -> dict:
+                vals = [x[key] for x in up if math.isfinite(x[key])]
+                return {"mean": float(np.mean(vals)) if vals else float("nan"),
+                        "min": float(np.min(vals)) if vals else float("nan"),
+                        "max": float(np.max(vals)) if vals else float("nan")}
+
+            summary.append({"condition": name, "speed_goal": float(v), "episodes": len(eps),
+                            "falls": int(sum(x["fell"] for x in eps)),
+                            "falls_rest_goal": int(sum(x["fell_rest_goal"] for x in eps)),
+                            "error_asked_rad": stat("error_asked_rad"), "error_rest_goal_rad": stat("error_rest_goal_rad"),
+                            "response": stat("response"), "speed_asked": stat("speed_asked")})
+    return {"conditions": {n: dict(t) for n, t in conditions.items()}, "speeds": list(cfg.posture_speeds),
+            "settle_s": cfg.settle_s, "hold_s": cfg.posture_s, "window_s": cfg.posture_window_s,
+            "summary": summary, "per_episode": rows}
 
 
 def measure_latent_space(env, decode: Decode, state_dim: int, latent_dim: int, cfg: EvalConfig,

@@ -1,5 +1,5 @@
-"""The evaluation plots (PNG): speed tracking, facing while turning, gait diagrams and energy per
-condition. matplotlib is imported (Agg backend) when a plot is drawn.
+"""The evaluation plots (PNG): speed tracking, facing while turning, gait diagrams, energy per
+condition and runtime target posture. matplotlib is imported (Agg backend) when a plot is drawn.
 """
 
 from __future__ import annotations
@@ -93,6 +93,35 @@ def plot_energy(res: dict, path: Path, title: str) -> None:
     for ax in axes:
         ax.set_xticks(x, [c["key"] for c in conds], rotation=30, fontsize=7)
     fig.suptitle(f"{title}: energy (blue: low goal, red: high goal)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_posture(res: dict, path: Path, title: str) -> None:
+    """Per condition, the targeted joints' held angles with the rest-pose goal and with the
+    target asked, at each speed (mean over the episodes that stayed up), against the target."""
+    plt = _plt()
+    names = list(res["conditions"])
+    speeds = res["speeds"]
+    fig, axes = plt.subplots(1, max(len(names), 1), figsize=(3.4 * max(len(names), 1), 3.2), squeeze=False)
+    width = 0.8 / (2 * max(len(speeds), 1))
+    for ax, name in zip(axes[0], names):
+        joints = list(res["conditions"][name])
+        x = np.arange(len(joints))
+        for k, v in enumerate(speeds):
+            eps = [e for e in res["per_episode"] if e["condition"] == name and e["speed_goal"] == v
+                   and not e["fell"] and not e["fell_rest_goal"]]
+            for j, (key, label, alpha) in enumerate((("held_rest_goal", "rest goal", 0.45), ("held_asked", "asked", 1.0))):
+                h = np.mean([e[key] for e in eps], 0) if eps else np.full(len(joints), np.nan)
+                ax.bar(x + (2 * k + j - len(speeds) + 0.5) * width, h, width, color=f"C{k}", alpha=alpha,
+                       label=f"{v:g} m/s, {label}")
+        target = [res["conditions"][name][jn] for jn in joints]
+        ax.plot(x, target, "k_", ms=22, mew=2, label="target")
+        ax.set_xticks(x, joints, rotation=40, fontsize=7)
+        ax.set(title=name, ylabel="held angle (rad)")
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(f"{title}: runtime target posture (faint: rest-pose goal)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

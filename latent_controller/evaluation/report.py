@@ -75,6 +75,17 @@ def markdown_report(m: dict) -> str:
                      f"{_fmt(c['net_cost_of_transport_jkgm'])} | {_fmt(g['duty_factor_mean'])} | {_fmt(g['stride_frequency_hz'])} | "
                      f"{_fmt(g['stride_length_m'])} | {_fmt(g['stance_symmetry'])} | {_fmt(g['step_length_symmetry'])} | "
                      f"{_fmt(g['flight_fraction'])} | {_fmt(g['hand_weight_fraction'])} | {_fmt(c['fell'])} |")
+    po = m.get("posture")
+    if po:
+        L += ["", "## Runtime target posture", "", f"stand {po['settle_s']} s, then the posture (or the rest pose) asked for "
+              f"{po['hold_s']} s; targeted joints' angles over the last {po['window_s']} s. Error: mean |angle - target| (rad); "
+              "response: the share of the asked change realised against the rest-goal episode (1: reached, 0: ignored)", "",
+              "| condition | speed goal (m/s) | error asked | error, rest goal | response | speed asked (m/s) | falls (asked / rest goal) |",
+              "|---|---|---|---|---|---|---|"]
+        for c in po["summary"]:
+            L.append(f"| {c['condition']} | {_fmt(c['speed_goal'])} | {_fmt(c['error_asked_rad']['mean'])} | "
+                     f"{_fmt(c['error_rest_goal_rad']['mean'])} | {_fmt(c['response']['mean'])} | {_fmt(c['speed_asked']['mean'])} | "
+                     f"{c['falls']} / {c['falls_rest_goal']} of {c['episodes']} |")
     ls = m.get("latent_space")
     if ls:
         L += ["", "## Latent space", "", f"{ls['n']} random unit latents, each held {ls['hold_s']} s: up {_fmt(ls['fraction_up'])}, "

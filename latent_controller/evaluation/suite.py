@@ -11,16 +11,17 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Sequence
 
-from latent_controller.evaluation.config import SECTIONS, EvalConfig, default_speeds
+from latent_controller.evaluation.config import SECTIONS, EvalConfig, default_speeds, posture_conditions
 from latent_controller.evaluation.measures import (
     measure_direction,
     measure_energy_gait,
     measure_latent_space,
+    measure_posture,
     measure_robustness,
     measure_speed_tracking,
     measure_throughput,
 )
-from latent_controller.evaluation.plots import plot_direction, plot_energy, plot_gait_diagram, plot_speed_tracking
+from latent_controller.evaluation.plots import plot_direction, plot_energy, plot_gait_diagram, plot_posture, plot_speed_tracking
 from latent_controller.evaluation.report import json_safe, markdown_report
 from latent_controller.evaluation.runner import Decode, Policy, make_env
 from latent_controller.evaluation.targets import targets
@@ -48,9 +49,11 @@ def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: Eva
     vmax = float(u.goal_ranges["speed"][1])
     speeds = tuple(cfg.speeds) if cfg.speeds is not None else default_speeds(character, vmax)
     has_latent = decode is not None and state_dim is not None and latent_dim is not None
+    postures = posture_conditions(character) if "posture" in sections else {}
     todo = {
         "speed": len(speeds), "direction": len(cfg.turn_angles_deg), "robustness": cfg.robust_episodes,
-        "energy_gait": 2 * len(cfg.gait_speeds), "latent": cfg.latent_n if has_latent else 0, "throughput": 1,
+        "energy_gait": 2 * len(cfg.gait_speeds),
+        "posture": len(postures) * len(cfg.posture_speeds) * cfg.posture_episodes, "latent": cfg.latent_n if has_latent else 0, "throughput": 1,
     }
     total = sum(todo[s] for s in sections) + (1 if video else 0)
     m: dict[str, Any] = {"character": character, "checkpoint": checkpoint, "seed": seed, "quick": quick,
@@ -83,6 +86,11 @@ def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: Eva
                 name = f"gait_{key}.png"
                 plot_gait_diagram(tr["contacts"], tr["names"], tr["dt"], out / name, f"{title}: {key}")
                 plots.append(name)
+        if "posture" in sections and postures:
+            bar.set_postfix_str("target posture")
+            m["posture"] = measure_posture(env, policy, cfg, postures, seed=seed * 1000 + 500, progress=bar)
+            plot_posture(m["posture"], out / "posture.png", title)
+            plots.append("posture.png")
         if "latent" in sections:
             if has_latent:
                 bar.set_postfix_str("latent space")
@@ -100,7 +108,7 @@ def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: Eva
             bar.update(1)
     if own_env:
         env.close()
-    for key in ("speed_tracking", "direction", "robustness", "energy_gait", "latent_space", "throughput"):
+    for key in ("speed_tracking", "direction", "robustness", "energy_gait", "posture", "latent_space", "throughput"):
         m.setdefault(key, None)
     m["targets"] = targets(character, m)
     m["plots"] = plots
