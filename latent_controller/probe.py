@@ -37,9 +37,10 @@ def probe_direction(seed: int, turn_range: float) -> float:
     return float(turn_range * np.random.default_rng([seed, 11]).uniform(-1.0, 1.0))
 
 
-# stand_drift_weight: a config without it scored without the stand's drift (0 keeps that measure)
+# stand_drift_weight: a config without it scored without the stand's drift (0 keeps that measure);
+# walk_error_weight: a config without it scored the walk's speed error at 0.5
 PROBE_MEASURE_DEFAULTS = {"episodes": 4, "seconds": 10.0, "walk_speed": 1.0, "turn_range": 0.0,
-                          "stand_drift_weight": 0.0}
+                          "stand_drift_weight": 0.0, "walk_error_weight": 0.5}
 
 
 def probe_measure(probe_config: dict) -> dict[str, float]:
@@ -56,13 +57,15 @@ def probe_keys(horizon: int) -> list[str]:
     return keys
 
 
-def probe_score(out: dict[str, float], seconds: float, stand_drift_weight: float = 0.0) -> float:
-    """Time up over both tasks (share of ``seconds``, 0-2) less 0.5 x the walk's speed error and
-    ``stand_drift_weight`` x the stand's drift (m/s; each capped at 1, a NaN error counts 1)."""
+def probe_score(out: dict[str, float], seconds: float, stand_drift_weight: float = 0.0,
+                walk_error_weight: float = 0.5) -> float:
+    """Time up over both tasks (share of ``seconds``, 0-2) less ``walk_error_weight`` x the walk's
+    speed error and ``stand_drift_weight`` x the stand's drift (m/s; each capped at 1, a NaN error
+    counts 1)."""
     def capped(x: float) -> float:
         return 1.0 if math.isnan(x) else min(1.0, x)
     return ((out["probe/stand_time_up"] + out["probe/walk_time_up"]) / seconds
-            - 0.5 * capped(out["probe/walk_speed_error"])
+            - float(walk_error_weight) * capped(out["probe/walk_speed_error"])
             - float(stand_drift_weight) * capped(out["probe/stand_speed_error"]))
 
 
@@ -158,7 +161,8 @@ def _root_quantities(states: torch.Tensor, lay) -> tuple[torch.Tensor, torch.Ten
 
 def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int, episodes: int = 4,
               seconds: float = 10.0, walk_speed: float = 1.0, seed: int = 10_000,
-              turn_range: float = 0.0, stand_drift_weight: float = 0.0) -> dict[str, float]:
+              turn_range: float = 0.0, stand_drift_weight: float = 0.0,
+              walk_error_weight: float = 0.5) -> dict[str, float]:
     """Stand and walk probes from reset plus the world model's on-policy divergence (see the
     module docstring). ``env`` is a locomotion env; episodes use seeds ``seed + i``. With
     ``turn_range`` > 0 each walk episode asks for a travel direction (faced) of U(-r, r) rad from
@@ -195,7 +199,7 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
             out[f"probe/{task}_full_share"] = float(np.mean(fulls))
             finite = [e for e in errs if not math.isnan(e)]
             out[f"probe/{task}_speed_error"] = float(np.mean(finite)) if finite else math.nan
-        out["probe/score"] = probe_score(out, seconds, stand_drift_weight)
+        out["probe/score"] = probe_score(out, seconds, stand_drift_weight, walk_error_weight)
 
         device = next(wm.parameters()).device
         s0 = torch.tensor(np.stack(starts), dtype=torch.float32, device=device)

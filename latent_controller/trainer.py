@@ -444,7 +444,8 @@ class Trainer:
         m = run_probe(self._probe_env, self.controller, self.world_model, int(self.config["policy"]["horizon"]),
                       episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]),
                       turn_range=float(c.get("turn_range", 0.0)),
-                      stand_drift_weight=float(c.get("stand_drift_weight", 0.0)))
+                      stand_drift_weight=float(c.get("stand_drift_weight", 0.0)),
+                      walk_error_weight=float(c.get("walk_error_weight", 0.5)))
         m["time/probe"] = time.perf_counter() - t0
         self.curriculum_note = self.curriculum_from_probe(m)
         m["curriculum/speed_max"] = self._speed_range_now()[1]

@@ -437,3 +437,15 @@ def test_the_probe_score_charges_the_stands_drift():
     assert probe_score(wandering, 10.0, 0.5) == pytest.approx(2.0 - 0.05 - 0.5)  # capped at 1 m/s
     fell = dict(up, **{"probe/stand_speed_error": math.nan, "probe/walk_speed_error": math.nan})
     assert probe_score(fell, 10.0, 0.5) == pytest.approx(2.0 - 0.5 - 0.5)  # no error measured counts in full
+
+
+def test_a_walking_stage_probe_score_ranks_a_walk_above_standing_still():
+    from latent_controller.probe import probe_score
+
+    still = {"probe/stand_time_up": 10.0, "probe/walk_time_up": 10.0, "probe/walk_speed_error": 1.0,
+             "probe/stand_speed_error": 0.0}
+    walks = {"probe/stand_time_up": 8.0, "probe/walk_time_up": 8.0, "probe/walk_speed_error": 0.2,
+             "probe/stand_speed_error": 0.0}
+    assert probe_score(still, 10.0) == pytest.approx(1.5) and probe_score(walks, 10.0) == pytest.approx(1.5)
+    assert probe_score(still, 10.0, walk_error_weight=2.0) == pytest.approx(0.0)
+    assert probe_score(walks, 10.0, walk_error_weight=2.0) == pytest.approx(1.2)

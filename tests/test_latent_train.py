@@ -278,7 +278,8 @@ def test_a_changed_probe_measure_forgets_the_best_probe_score(tmp_path, capsys):
     run(tmp_path / "a", "--iterations", "1")
     src = str(tmp_path / "a" / "latest.pt")
     for extra, kept in (([], True), (["probe.every_minutes=1"], True), (["probe.turn_range=1.5"], False),
-                        (["probe.episodes=3"], False), (["probe.stand_drift_weight=0.25"], False)):
+                        (["probe.episodes=3"], False), (["probe.stand_drift_weight=0.25"], False),
+                        (["probe.walk_error_weight=2.0"], False)):
         t = Trainer(load_config(CFG, parse_set(TINY + extra)))
         try:
             t.load(src)

@@ -134,8 +134,10 @@ probe:                       # in-MuJoCo episodes from reset during training (pr
   turn_range: 0.0            # rad: > 0 asks each walk episode for a travel direction (faced) of U(-r, r) from
                              # the start heading, judged by the velocity along it; a resumed run whose probe
                              # measure differs forgets its best probe score
-  stand_drift_weight: 0.5    # score = time up share (stand + walk) - 0.5 walk speed error - this x the
-                             # stand's drift (m/s): a stand that wanders off is not a stand
+  stand_drift_weight: 0.5    # score = time up share (stand + walk) - walk_error_weight x the walk's speed
+                             # error - this x the stand's drift (m/s): a stand that wanders off is not a stand
+  walk_error_weight: 0.5     # 0.5: standing still through the walk probe scores 1.5, as much as a walk at
+                             # 0.2 m/s error that falls at 8 s; a walking stage raises it (2: 0 against 1.2)
 
 goals:                       # goals of the policy rollouts (relative to each start state)
   speed: null                # [lo, hi] m/s; null = the env's goal_ranges.speed
