@@ -11,7 +11,7 @@ bf16: false
 flush_denormal: true
 networks:
   latent_dim: 64
-  sigma: 0.3
+  sigma: 0.05
   hidden: 256
   prior_layers: 3
   posterior_layers: 3
@@ -50,13 +50,13 @@ policy:
   sample_latent: true
   start_iteration: 5
   kl:
-    start: 0.009
-    end: 0.09
+    start: 0.00025
+    end: 0.0025
     ramp_iterations: 4000
 objective:
   terms:
     vel:
-      weight: 0.5
+      weight: 3.0
       form: averaged
     dir:
       weight: 0.5
@@ -125,7 +125,7 @@ goals:
   - 0
   - 2.0
   p_stand: 0.1
-  direction_range: 3.14159
+  direction_range: 0.5
   p_independent_facing: 0.2
   energy: null
   p_rest_posture: 0.5
