@@ -52,8 +52,8 @@ def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: Eva
     postures = posture_conditions(character) if "posture" in sections else {}
     todo = {
         "speed": len(speeds), "direction": len(cfg.turn_angles_deg), "robustness": cfg.robust_episodes,
-        "energy_gait": 2 * len(cfg.gait_speeds),
-        "posture": len(postures) * len(cfg.posture_speeds) * cfg.posture_episodes, "latent": cfg.latent_n if has_latent else 0, "throughput": 1,
+        "energy_gait": 2 * len(cfg.gait_speeds), "posture": len(postures) * len(cfg.posture_speeds) * cfg.posture_episodes,
+        "latent": cfg.latent_n if has_latent else 0, "throughput": 1,
     }
     total = sum(todo[s] for s in sections) + (1 if video else 0)
     m: dict[str, Any] = {"character": character, "checkpoint": checkpoint, "seed": seed, "quick": quick,
