@@ -98,6 +98,11 @@ def validate(cfg: Mapping[str, Any]) -> None:
     clip = cfg["policy"]["state_grad_clip"]
     if clip is not None and not (isinstance(clip, (int, float)) and clip > 0):
         raise ConfigError(f"policy.state_grad_clip must be null or a number > 0, got {clip!r}")
+    lp = cfg["policy"]["logit_penalty"]
+    for key in ("weight", "margin"):
+        v = lp[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
+            raise ConfigError(f"policy.logit_penalty.{key} must be a number >= 0, got {v!r}")
     if cfg["curriculum"]["widen_on"] not in ("falls", "probe"):
         raise ConfigError(f"curriculum.widen_on must be 'falls' or 'probe', got {cfg['curriculum']['widen_on']!r}")
     if cfg["device"] not in ("cpu", "cuda") and not str(cfg["device"]).startswith("cuda:"):

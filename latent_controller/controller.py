@@ -303,9 +303,10 @@ class LatentController(nn.Module):
         return s, (None if goal_f is None else self.goal_norm(goal_f))
 
     def policy_step(self, state_f: torch.Tensor, goal_f: torch.Tensor, sample: bool = True,
-                    noise: torch.Tensor | None = None):
-        """Differentiable posterior + decoder step: returns ``(action, kl per sample)``. ``sample``
-        adds ``sigma * eps``; ``noise`` (B, latent_dim), if given, is added instead."""
+                    noise: torch.Tensor | None = None, logits: bool = False):
+        """Differentiable posterior + decoder step: returns ``(action, kl per sample)``, with
+        ``logits`` ``(action, kl, the decoder's pre-sigmoid logits)``. ``sample`` adds
+        ``sigma * eps``; ``noise`` (B, latent_dim), if given, is added instead."""
         with torch.autocast(state_f.device.type, dtype=torch.bfloat16, enabled=self.bf16):
             s, g = self.normalize_inputs(state_f, goal_f)
             mu = self.prior(s)
@@ -315,8 +316,9 @@ class LatentController(nn.Module):
                 z = z + noise
             elif sample:
                 z = z + self.sigma * torch.randn_like(z)
-            a = self.decoder(s, normalize_latent(z, self.latent_eps))
-        return a.float(), kl_divergence(dmu.float(), self.sigma)
+            x = self.decoder.logits(s, normalize_latent(z, self.latent_eps))
+        a, kl = torch.sigmoid(x.float()), kl_divergence(dmu.float(), self.sigma)
+        return (a, kl, x.float()) if logits else (a, kl)
 
     @torch.no_grad()
     def latent_effect(self, state_f: torch.Tensor, generator: torch.Generator | None = None) -> float:
@@ -326,6 +328,20 @@ class LatentController(nn.Module):
         s = self.state_norm(state_f)
         z = torch.randn((2, *s.shape[:-1], self.latent_dim), generator=generator).to(s)
         a1, a2 = (self.decoder(s, normalize_latent(zi, self.latent_eps)).float() for zi in z)
+        return float((a1 - a2).abs().mean() / a1.abs().mean().clamp_min(1e-8))
+
+    @torch.no_grad()
+    def goal_effect(self, state_f: torch.Tensor, goal_f: torch.Tensor, generator: torch.Generator | None = None) -> float:
+        """How much the goal moves the decoder at states ``state_f``: the goal features ``goal_f``
+        (already in each state's heading frame) are shuffled among the states, and the mean
+        |a(s, g') - a(s, g)| of the mean latents is taken over mean |a(s, g)|. Near 0 the
+        controller does the same whatever it is asked (an encoder deaf to the goal, or a decoder
+        saturated where the posterior's offset cannot reach it)."""
+        s, g = self.normalize_inputs(state_f, goal_f)
+        perm = torch.randperm(g.shape[0], generator=generator).to(g.device)
+        mu = self.prior(s)
+        a1, a2 = (self.decoder(s, normalize_latent(mu + self.posterior(s, gi), self.latent_eps)).float()
+                  for gi in (g, g[perm]))
         return float((a1 - a2).abs().mean() / a1.abs().mean().clamp_min(1e-8))
 
     @torch.no_grad()

@@ -199,6 +199,11 @@ class MoEDecoder(nn.Module):
 
     def forward(self, state_n: torch.Tensor, z_unit: torch.Tensor) -> torch.Tensor:
         """``state_n``: normalised state features; ``z_unit``: latent already on the unit sphere."""
+        return torch.sigmoid(self.logits(state_n, z_unit))
+
+    def logits(self, state_n: torch.Tensor, z_unit: torch.Tensor) -> torch.Tensor:
+        """The excitations before the sigmoid. Far from 0 the sigmoid is flat (slope < 1e-3 beyond
+        |logit| 6.9): no gradient reaches the decoder, or through it the encoder and the goal."""
         dtype = autocast_dtype(state_n.device.type)
         if dtype is not None:
             # cast the inputs once: a float32 z in every cat would promote each layer's input back
@@ -208,4 +213,4 @@ class MoEDecoder(nn.Module):
         h = state_n
         for layer in self.layers:
             h = F.elu(layer(torch.cat([h, z_unit], -1), gate))
-        return torch.sigmoid(self.out(torch.cat([h, z_unit], -1), gate))
+        return self.out(torch.cat([h, z_unit], -1), gate)

@@ -63,6 +63,20 @@ def action_regularization(actions: torch.Tensor, l2: float, l1: float, reduce: b
     return per.mean() if reduce else per.mean(0)
 
 
+def logit_penalty(logits: torch.Tensor, margin: float, reduce: bool = True) -> torch.Tensor:
+    """``mean relu(|logit| - margin)^2`` over (T, B, A) (``reduce=False``: over T and A, (B,)).
+    Keeps the decoder's pre-sigmoid outputs where the sigmoid has a slope: a decoder whose logits
+    sit at -20 passes no gradient, so neither the objective nor the goal can move it."""
+    per = F.relu(logits.abs() - float(margin)).square()
+    return per.mean() if reduce else per.mean(dim=(0, 2))
+
+
+def saturated_share(logits: torch.Tensor, slope: float = 1e-3) -> float:
+    """Share of the excitations whose sigmoid slope ``a (1 - a)`` is below ``slope``."""
+    a = torch.sigmoid(logits.detach().float())
+    return float((a * (1 - a) < slope).float().mean())
+
+
 def kl_weight(iteration: int, start: float, end: float, ramp_iterations: int) -> float:
     """KL weight ramped linearly from ``start`` to ``end`` over ``ramp_iterations``, then ``end``."""
     if ramp_iterations <= 0:
@@ -74,11 +88,13 @@ def kl_weight(iteration: int, start: float, end: float, ramp_iterations: int) ->
 @dataclass
 class Trajectory:
     """A predicted rollout: ``sim_state`` (T, B, S) = states after each step, ``energy`` (T, B) =
-    scaled energy of each step, ``action`` (T, B, A) or None."""
+    scaled energy of each step, ``action`` (T, B, A) or None, ``logits`` (T, B, A): the decoder's
+    pre-sigmoid outputs, or None."""
 
     sim_state: torch.Tensor
     energy: torch.Tensor
     action: torch.Tensor | None = None
+    logits: torch.Tensor | None = None
 
 
 def locomotion_objective(

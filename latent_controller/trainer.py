@@ -41,7 +41,8 @@ from latent_controller.controller import LatentController, env_metadata
 from latent_controller.critic import CriticLearner
 from latent_controller.gradients import clip_rows_backward
 from latent_controller.file_checks import BadFileError
-from latent_controller.objectives import TERMS, Trajectory, kl_weight, locomotion_objective
+from latent_controller.objectives import (TERMS, Trajectory, kl_weight, locomotion_objective, logit_penalty,
+                                          saturated_share)
 from latent_controller.probe import probe_keys, probe_measure, run_probe
 from latent_controller.threads import limit_threads
 from latent_controller.value import FallRiskLearner
@@ -303,17 +304,19 @@ class Trainer:
         T = int(self.config["policy"]["horizon"])
         clip = self.config["policy"]["state_grad_clip"]
         s = start
-        states, energies, actions, kls = [], [], [], []
+        states, energies, actions, logits, kls = [], [], [], [], []
         for _ in range(T):
-            a, kl = self.controller.policy_step(sf.state_features(s, self.layout), sf.goal_features(s, goal, self.layout),
-                                                sample=sample)
+            a, kl, x = self.controller.policy_step(sf.state_features(s, self.layout),
+                                                   sf.goal_features(s, goal, self.layout), sample=sample, logits=True)
             s, e = self.world_model(s, a)
             states.append(s)  # the step's own terms see the state unclipped ...
             energies.append(e)
             actions.append(a)
+            logits.append(x)
             kls.append(kl)
             s = clip_rows_backward(s, clip)  # ... the gradient from later steps is clipped per sample
-        return Trajectory(torch.stack(states), torch.stack(energies), torch.stack(actions)), torch.stack(kls)
+        traj = Trajectory(torch.stack(states), torch.stack(energies), torch.stack(actions), torch.stack(logits))
+        return traj, torch.stack(kls)
 
     def current_weights(self) -> dict[str, float]:
         """Objective weights now: the energy weight scaled by the curriculum's energy factor."""
@@ -340,6 +343,7 @@ class Trainer:
         B, n = int(c["batch"]), int(c["minibatches"])
         klw = kl_weight(self.iteration, float(c["kl"]["start"]), float(c["kl"]["end"]), int(c["kl"]["ramp_iterations"]))
         weights = self.current_weights()
+        lp_weight, lp_margin = float(c["logit_penalty"]["weight"]), float(c["logit_penalty"]["margin"])
         sums: dict[str, float] = {}
         frozen = [self.world_model] + ([self.value.value] if self.value is not None else []) + (
             [self.critic.critic] if self.critic is not None else [])
@@ -354,6 +358,9 @@ class Trainer:
                 obj, terms = locomotion_objective(traj, goal, weights, self.forms, float(c["gamma"]),
                                                   layout=self.layout, target_height=self.target_height)
                 loss = obj + klw * kl.mean()
+                if lp_weight:
+                    terms["logit"] = logit_penalty(traj.logits, lp_margin)
+                    loss = loss + lp_weight * terms["logit"]
                 if self.value is not None:
                     risk, step_risk, end_risk = self.value.penalty(traj.sim_state)
                     loss = loss + risk
@@ -371,9 +378,13 @@ class Trainer:
                     offset_norm = float(self.controller.posterior(sn, gn_).norm(dim=-1).mean())
                     latent_effect = self.controller.latent_effect(sf.state_features(start, self.layout),
                                                                   torch.Generator().manual_seed(self.iteration))
+                    goal_effect = self.controller.goal_effect(sf.state_features(start, self.layout),
+                                                              sf.goal_features(start, goal, self.layout),
+                                                              torch.Generator().manual_seed(self.iteration))
                 m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach()),
                      "grad_norm": gn, "prior_norm": prior_norm, "offset_norm": offset_norm,
-                     "latent_effect": latent_effect}
+                     "latent_effect": latent_effect, "goal_effect": goal_effect,
+                     "saturated": saturated_share(traj.logits)}
                 m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
                 for key, v in m.items():
                     sums[key] = sums.get(key, 0.0) + v / n
@@ -392,8 +403,8 @@ class Trainer:
                                           "policy_lag", "worker_restarts")]  # the last two: Ray only
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm",
-                                                   "latent_effect")]
-        keys += [f"policy/term_{t}" for t in (*TERMS, "action", "risk_step", "risk_end", "critic_end")]
+                                                   "latent_effect", "goal_effect", "saturated")]
+        keys += [f"policy/term_{t}" for t in (*TERMS, "action", "logit", "risk_step", "risk_end", "critic_end")]
         keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm", "weight")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]
         keys += ["curriculum/speed_max", "curriculum/energy_factor", "curriculum/falls_ema", "skipped/value",

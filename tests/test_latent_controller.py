@@ -193,3 +193,27 @@ def test_max_goal_turn_shows_a_goal_behind_as_the_bound_and_leaves_near_goals_al
     assert c.max_goal_turn == 1.0  # a rejected value leaves the controller as it was
     c.set_max_goal_turn(0)
     np.testing.assert_allclose(c.act(behind), free["behind"], atol=1e-6)
+
+
+def test_goal_effect_is_zero_for_an_encoder_deaf_to_the_goal_and_positive_once_it_hears():
+    c = _ctrl()
+    states, goals = torch.randn(64, c.state_dim), torch.randn(64, c.goal_dim)
+    with torch.no_grad():
+        c.posterior.net[-1].weight.zero_()  # deaf: the offset no longer depends on state or goal
+    assert c.goal_effect(states, goals, torch.Generator().manual_seed(0)) == 0.0
+    with torch.no_grad():
+        torch.nn.init.normal_(c.posterior.net[-1].weight, std=0.3)
+    heard = c.goal_effect(states, goals, torch.Generator().manual_seed(0))
+    assert heard > 0.01 and heard == c.goal_effect(states, goals, torch.Generator().manual_seed(0))
+    # the same goal for every state: shuffling changes nothing, whatever the posterior does
+    assert c.goal_effect(states, goals[:1].expand_as(goals), torch.Generator().manual_seed(0)) == 0.0
+
+
+def test_policy_step_logits_are_the_actions_before_the_sigmoid():
+    c = _ctrl()
+    s, g = torch.randn(8, c.state_dim), torch.randn(8, c.goal_dim)
+    a, kl, x = c.policy_step(s, g, sample=False, logits=True)
+    a2, kl2 = c.policy_step(s, g, sample=False)
+    torch.testing.assert_close(torch.sigmoid(x), a)
+    torch.testing.assert_close(a, a2)
+    torch.testing.assert_close(kl, kl2)

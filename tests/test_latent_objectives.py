@@ -130,3 +130,42 @@ def test_unreduced_objective_is_the_per_sample_version():
     assert per.mean().item() == pytest.approx(total.item(), rel=1e-5)
     for k in terms:
         assert per_terms[k].mean().item() == pytest.approx(terms[k].item(), rel=1e-5)
+
+
+def test_logit_penalty_hand_computed_value_and_gradient():
+    x = torch.tensor([[[-10.0, -3.0], [5.0, 0.0]]], requires_grad=True)  # (T=1, B=2, A=2)
+    p = ob.logit_penalty(x, 4.0)
+    assert p.item() == pytest.approx((36 + 0 + 1 + 0) / 4)
+    p.backward()
+    # d/dx relu(|x| - 4)^2 / 4 = 2 (|x| - 4) sign(x) / 4 beyond the margin, 0 inside it
+    np.testing.assert_allclose(x.grad.numpy(), [[[-3.0, 0.0], [0.5, 0.0]]])
+    np.testing.assert_allclose(ob.logit_penalty(x.detach(), 4.0, reduce=False).numpy(), [18.0, 0.5])
+
+
+def test_saturated_share_counts_flat_sigmoids():
+    # slopes a (1 - a): 2e-9, 0.25, 3.4e-4, 0.105
+    assert ob.saturated_share(torch.tensor([-20.0, 0.0, 8.0, 2.0])) == pytest.approx(0.5)
+
+
+def test_a_saturated_decoder_comes_back_only_with_the_logit_penalty():
+    from latent_controller.networks import MoEDecoder
+
+    def train(weight):
+        torch.manual_seed(0)
+        dec = MoEDecoder(6, 4, 5, hidden=16, layers=2, n_experts=2)
+        with torch.no_grad():
+            dec.out.bias.fill_(-20.0)  # every excitation ~2e-9: the sigmoid passes no gradient
+        opt = torch.optim.Adam(dec.parameters(), lr=1e-2)
+        s, z = torch.randn(64, 6), torch.nn.functional.normalize(torch.randn(64, 4), dim=-1)
+        for _ in range(200):
+            x = dec.logits(s, z)
+            loss = (torch.sigmoid(x) - 0.3).square().mean() + weight * ob.logit_penalty(x[None], 4.0)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        with torch.no_grad():
+            return ob.saturated_share(dec.logits(s, z)), float(dec(s, z).mean())
+
+    stuck, back = train(0.0), train(0.01)
+    assert stuck[0] == 1.0 and stuck[1] < 1e-6  # the objective alone cannot move it
+    assert back[0] < 0.1 and 0.1 < back[1] < 0.5  # with the penalty it reaches the excitation asked

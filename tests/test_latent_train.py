@@ -127,6 +127,25 @@ def test_hours_budget_stops_cleanly(tmp_path):
     assert (tmp_path / "h" / "latest.pt").exists()
 
 
+def test_logit_penalty_enters_the_policy_loss_and_is_logged(tmp_path):
+    from latent_controller.config import parse_set
+    from latent_controller.trainer import Trainer
+
+    for weight in (0.0, 0.5):
+        t = Trainer(load_config(CFG, parse_set(TINY + [f"policy.logit_penalty.weight={weight}"])))
+        try:
+            m = t.train_iteration()
+            m = t.train_iteration()
+        finally:
+            t.close()
+        assert 0.0 <= m["policy/saturated"] <= 1.0 and np.isfinite(m["policy/goal_effect"])
+        assert np.isnan(m["policy/term_logit"]) if weight == 0 else m["policy/term_logit"] >= 0.0
+    with pytest.raises(ConfigError, match="policy.logit_penalty.weight"):
+        load_config(CFG, {"policy.logit_penalty.weight": -0.1})
+    with pytest.raises(ConfigError, match="policy.logit_penalty.margin"):
+        load_config(CFG, {"policy.logit_penalty.margin": "4"})
+
+
 def test_config_errors():
     with pytest.raises(ConfigError, match="policy.lrr"):
         load_config(CFG, {"policy.lrr": 1.0})

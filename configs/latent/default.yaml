@@ -64,6 +64,9 @@ policy:
   state_grad_clip: null      # per-sample clip of the gradient flowing back into each rollout state from later
                              # steps (null: off); the horizon-12 gradient is dominated by a few samples (log §5b)
   sample_latent: true        # z = mu + delta_mu + sigma * eps in the rollouts
+  logit_penalty:             # weight x mean relu(|logit| - margin)^2 of the decoder's pre-sigmoid outputs: a
+    weight: 0.0              # saturated decoder (logits -20, slope 0) passes no gradient to the goal (log §12)
+    margin: 4.0              # |logit| 4: excitation 0.018 / 0.982, sigmoid slope 0.018
   start_iteration: 5         # policy updates begin after this many world-model-only iterations
   kl:
     start: 0.009
