@@ -46,8 +46,11 @@ policy:
   minibatches: 2
   gamma: 0.95
   grad_clip: 1.0
-  state_grad_clip: null
+  state_grad_clip: 0.5
   sample_latent: true
+  logit_penalty:
+    weight: 0.01
+    margin: 4.0
   start_iteration: 5
   kl:
     start: 0.00025
@@ -56,7 +59,7 @@ policy:
 objective:
   terms:
     vel:
-      weight: 1.5
+      weight: 3.0
       form: averaged
     dir:
       weight: 0.5
@@ -120,11 +123,12 @@ probe:
   walk_speed: 1.0
   turn_range: 0.0
   stand_drift_weight: 0.5
+  walk_error_weight: 2.0
 goals:
   speed:
   - 0
   - 1.6
-  p_stand: 0.1
+  p_stand: 0.3
   direction_range: 0.5
   p_independent_facing: 0.2
   energy: null
