@@ -4,10 +4,10 @@ Builds the trainer of a training checkpoint (its own config), optionally puts an
 it (``--init-controller``, as ``train`` does), draws one policy batch exactly as ``train_policy``
 does (start states, goals, a sampled-latent rollout through the world model) and back-propagates
 each weighted term of the loss alone: vel, dir, height, up, pose, energy, the excitation cost, the
-logit penalty, KL, the fall-risk value (step and end) and the critic when enabled. Prints the batch's
-saturated share, goal effect and latent effect, then per term its weighted value, the norm of its
-gradient on the controller's parameters, and the cosine of that gradient with the velocity term's
-and with the total's. ``--goals forward`` asks every rollout for
+logit penalty, KL, the fall-risk value (step and end) and the critic when enabled. Prints the
+batch's saturated share, goal and latent effects and posterior offset, then per term its weighted
+value, the norm of its gradient on the controller's parameters, and the cosine of that gradient
+with the velocity term's and with the total's. ``--goals forward`` asks every rollout for
 ``--speed`` m/s along the start heading (the walk probe's goal) instead of the run's goal mix.
 
 Run: ``python benchmarks/term_gradients.py --checkpoint checkpoints/in_progress/humanoid.pt
@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 from latent_controller import state_features as sf  # noqa: E402
 from latent_controller.config import load_config  # noqa: E402
 from latent_controller.controller import LatentController  # noqa: E402
-from latent_controller.objectives import TERMS, kl_weight, locomotion_objective, logit_penalty, saturated_share  # noqa: E402
+from latent_controller.objectives import TERMS, kl_weight, locomotion_objective, logit_penalty  # noqa: E402
 from latent_controller.trainer import Trainer  # noqa: E402
 
 
@@ -58,11 +58,9 @@ def weighted_terms(trainer: Trainer, goals: str, speed: float) -> dict[str, torc
     lp = c["logit_penalty"]
     if float(lp["weight"]):
         out["logit"] = float(lp["weight"]) * logit_penalty(traj.logits, float(lp["margin"]))
-    with torch.no_grad():
-        sfeat, gfeat = sf.state_features(start, trainer.layout), sf.goal_features(start, goal, trainer.layout)
-        print(f"saturated excitations {saturated_share(traj.logits):.3f}, "
-              f"goal effect {trainer.controller.goal_effect(sfeat, gfeat, torch.Generator().manual_seed(0)):.4f}, "
-              f"latent effect {trainer.controller.latent_effect(sfeat, torch.Generator().manual_seed(0)):.4f}")
+    d = trainer.latent_diagnostics(start, goal, traj, 0)
+    print(f"saturated excitations {d['saturated']:.3f}, goal effect {d['goal_effect']:.4f}, "
+          f"latent effect {d['latent_effect']:.4f}, posterior offset {d['offset_norm']:.4f}")
     out["kl"] = kl_weight(trainer.iteration, float(c["kl"]["start"]), float(c["kl"]["end"]),
                           int(c["kl"]["ramp_iterations"])) * kl.mean()
     if trainer.value is not None:

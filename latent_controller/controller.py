@@ -317,8 +317,9 @@ class LatentController(nn.Module):
             elif sample:
                 z = z + self.sigma * torch.randn_like(z)
             x = self.decoder.logits(s, normalize_latent(z, self.latent_eps))
-        a, kl = torch.sigmoid(x.float()), kl_divergence(dmu.float(), self.sigma)
-        return (a, kl, x.float()) if logits else (a, kl)
+        x = x.float()
+        a, kl = torch.sigmoid(x), kl_divergence(dmu.float(), self.sigma)
+        return (a, kl, x) if logits else (a, kl)
 
     @torch.no_grad()
     def latent_effect(self, state_f: torch.Tensor, generator: torch.Generator | None = None) -> float:

@@ -371,20 +371,8 @@ class Trainer:
                 gn = self._guarded_step(loss, self.opt_policy, self.controller.parameters(), float(c["grad_clip"]), "policy")
                 if gn is None:
                     continue
-                with torch.no_grad():
-                    sn, gn_ = self.controller.normalize_inputs(sf.state_features(start, self.layout),
-                                                               sf.goal_features(start, goal, self.layout))
-                    prior_norm = float(self.controller.prior(sn).norm(dim=-1).mean())
-                    offset_norm = float(self.controller.posterior(sn, gn_).norm(dim=-1).mean())
-                    latent_effect = self.controller.latent_effect(sf.state_features(start, self.layout),
-                                                                  torch.Generator().manual_seed(self.iteration))
-                    goal_effect = self.controller.goal_effect(sf.state_features(start, self.layout),
-                                                              sf.goal_features(start, goal, self.layout),
-                                                              torch.Generator().manual_seed(self.iteration))
                 m = {"loss": float(loss.detach()), "objective": float(obj.detach()), "kl": float(kl.mean().detach()),
-                     "grad_norm": gn, "prior_norm": prior_norm, "offset_norm": offset_norm,
-                     "latent_effect": latent_effect, "goal_effect": goal_effect,
-                     "saturated": saturated_share(traj.logits)}
+                     "grad_norm": gn, **self.latent_diagnostics(start, goal, traj, self.iteration)}
                 m.update({f"term_{k}": float(v.detach()) for k, v in terms.items()})
                 for key, v in m.items():
                     sums[key] = sums.get(key, 0.0) + v / n
@@ -393,6 +381,20 @@ class Trainer:
                 net.requires_grad_(True)
         sums["kl_weight"] = klw
         return {f"policy/{k}": v for k, v in sums.items()}
+
+    @torch.no_grad()
+    def latent_diagnostics(self, start: torch.Tensor, goal: torch.Tensor, traj: Trajectory, seed: int) -> dict[str, float]:
+        """What reaches the excitations, on a policy batch: the prior's and the posterior offset's
+        norms, the latent and goal effects (seeded by ``seed``) and the rollout's saturated share.
+        The features are computed once for all of them."""
+        ctrl = self.controller
+        state_f, goal_f = sf.state_features(start, self.layout), sf.goal_features(start, goal, self.layout)
+        sn, gn = ctrl.normalize_inputs(state_f, goal_f)
+        return {"prior_norm": float(ctrl.prior(sn).norm(dim=-1).mean()),
+                "offset_norm": float(ctrl.posterior(sn, gn).norm(dim=-1).mean()),
+                "latent_effect": ctrl.latent_effect(state_f, torch.Generator().manual_seed(seed)),
+                "goal_effect": ctrl.goal_effect(state_f, goal_f, torch.Generator().manual_seed(seed)),
+                "saturated": saturated_share(traj.logits)}
 
     # ------------------------------------------------------------------ one iteration
     def metric_keys(self) -> list[str]:

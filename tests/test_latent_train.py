@@ -134,8 +134,8 @@ def test_logit_penalty_enters_the_policy_loss_and_is_logged(tmp_path):
     for weight in (0.0, 0.5):
         t = Trainer(load_config(CFG, parse_set(TINY + [f"policy.logit_penalty.weight={weight}"])))
         try:
-            m = t.train_iteration()
-            m = t.train_iteration()
+            for _ in range(2):  # the second iteration trains the policy on a buffer with windows
+                m = t.train_iteration()
         finally:
             t.close()
         assert 0.0 <= m["policy/saturated"] <= 1.0 and np.isfinite(m["policy/goal_effect"])
