@@ -30,4 +30,14 @@ def load_pretrained(name: str, map_location: str = "cpu") -> LatentController:
     return LatentController.load(path, map_location=map_location)
 
 
-__all__ = ["LatentController", "load_pretrained", "pretrained_path", "PRETRAINED_DIR"]
+def load_controller(character: str | None, checkpoint: str | Path | None) -> tuple[LatentController, str]:
+    """The controller a command line was pointed at: ``checkpoint`` when given, else the shipped
+    one of ``character``; with a label for reports (the path, or ``pretrained:<character>``)."""
+    if checkpoint:
+        return LatentController.load(checkpoint), str(checkpoint)
+    if not character:
+        raise ValueError("give a character or a checkpoint")
+    return load_pretrained(character), f"pretrained:{character}"
+
+
+__all__ = ["LatentController", "load_controller", "load_pretrained", "pretrained_path", "PRETRAINED_DIR"]

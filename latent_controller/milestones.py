@@ -34,6 +34,7 @@ import numpy as np
 
 import freemusco_envs  # noqa: F401
 from freemusco_envs.registration import env_id
+from latent_controller import load_controller
 from latent_controller.controller import LatentController, check_max_goal_turn
 from latent_controller.file_checks import cli_main
 from latent_controller.probe import run_episode
@@ -169,12 +170,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     # one thread, as evaluate and play run: the controller's numpy fast path, and rows that do not
     # depend on the machine's core count (a 2-thread run of the same seeds differs by rounding)
     limit_threads(1)
-    if args.checkpoint:
-        ctrl = LatentController.load(args.checkpoint)
-    else:
-        from latent_controller import load_pretrained
-
-        ctrl = load_pretrained(args.character)
+    ctrl, _ = load_controller(args.character, args.checkpoint)
     try:
         tasks = check_tasks(asked, ctrl.character)
     except ValueError as e:

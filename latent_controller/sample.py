@@ -52,20 +52,15 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
 
     import freemusco_envs  # noqa: F401
     from freemusco_envs.locomotion import LocomotionEnv
-    from latent_controller.controller import LatentController
+    from latent_controller import load_controller
     from latent_controller.threads import limit_threads
     from latent_controller.wrappers import LatentActionWrapper
 
     limit_threads(1)
-    if args.checkpoint:
-        ctrl = LatentController.load(args.checkpoint)
-    else:
-        from latent_controller import load_pretrained
-
-        try:
-            ctrl = load_pretrained(args.character)
-        except FileNotFoundError as e:
-            raise SystemExit(f"{e}\n(or pass --checkpoint PATH)") from None
+    try:
+        ctrl, _ = load_controller(args.character, args.checkpoint)
+    except FileNotFoundError as e:
+        raise SystemExit(f"{e}\n(or pass --checkpoint PATH)") from None
     loco = LocomotionEnv(character=args.character, render_mode="rgb_array", width=args.width, height=args.height)
     env = LatentActionWrapper(loco, ctrl)
     rng = np.random.default_rng(args.seed)

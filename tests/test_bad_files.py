@@ -283,6 +283,16 @@ def test_sample_checkpoint(real, tmp_path, capsys, kind):
     assert not video.exists()
 
 
+@pytest.mark.parametrize("kind", ["text", "truncated", "character"])
+def test_trace_checkpoint(real, tmp_path, capsys, kind):
+    from latent_controller.trace import main
+
+    p = make_bad(real, tmp_path, kind)  # "character": a chimanoid controller traced as the humanoid
+    expect_exit(capsys, main, p, kind, ["--character", "humanoid", "--checkpoint", str(p), "--seconds", "0.1",
+                                        "--out", str(tmp_path / "t")])
+    assert not (tmp_path / "t").exists()
+
+
 # ---------------------------------------------------------------------------------- policies and tasks
 @pytest.fixture
 def policy_truncated(tmp_path):

@@ -10,28 +10,12 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from latent_controller import load_controller
 from latent_controller.evaluation.config import SECTIONS
 from latent_controller.evaluation.report import markdown_report
 from latent_controller.evaluation.runner import make_env
 from latent_controller.evaluation.suite import evaluate
 from latent_controller.file_checks import cli_main
-
-
-def _load_controller(character: str, checkpoint: str | None):
-    if checkpoint:
-        from latent_controller.controller import LatentController
-
-        return LatentController.load(checkpoint), str(checkpoint)
-    try:
-        from latent_controller import load_pretrained
-    except ImportError:  # older package without the helper: same file layout
-        from latent_controller.controller import LatentController
-
-        path = Path(__file__).resolve().parents[1] / "pretrained" / f"{character}.pt"
-        if not path.is_file():
-            raise FileNotFoundError(f"no pretrained controller at {path}; pass --checkpoint") from None
-        return LatentController.load(path), str(path)
-    return load_pretrained(character), f"pretrained:{character}"
 
 
 @cli_main
@@ -59,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit_threads(1)  # torch and numpy's BLAS: one thread (enables the controller's numpy fast path)
     torch.manual_seed(args.seed)
     try:
-        ctrl, ckpt = _load_controller(args.character, args.checkpoint)
+        ctrl, ckpt = load_controller(args.character, args.checkpoint)
     except (FileNotFoundError, ImportError) as e:
         print(f"error: cannot load a controller for '{args.character}': {e}", file=sys.stderr)
         return 2

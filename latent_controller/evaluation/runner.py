@@ -53,6 +53,7 @@ class Trace:
     speed: list = field(default_factory=list)
     facing: list = field(default_factory=list)
     height: list = field(default_factory=list)
+    up: list = field(default_factory=list)  # z of the root's z axis: 1 upright, 0 lying
     energy: list = field(default_factory=list)
     contacts: list = field(default_factory=list)
     effector_pos: list = field(default_factory=list)
@@ -137,6 +138,7 @@ class Runner:
         tr.speed.append(info["root_speed"])
         tr.facing.append(info["facing"])
         tr.height.append(info["root_height"])
+        tr.up.append(float(d.xmat[1][8]))
         tr.energy.append(info["energy"])
         c = info["contacts"]
         tr.contacts.append([bool(c[n]) for n in self.names])
