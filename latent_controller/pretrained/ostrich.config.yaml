@@ -48,6 +48,9 @@ policy:
   grad_clip: 1.0
   state_grad_clip: 0.5
   sample_latent: true
+  logit_penalty:
+    weight: 0.01
+    margin: 4.0
   start_iteration: 5
   kl:
     start: 0.00025
@@ -56,7 +59,7 @@ policy:
 objective:
   terms:
     vel:
-      weight: 3.0
+      weight: 1.5
       form: averaged
     dir:
       weight: 0.5
@@ -86,8 +89,8 @@ value:
   minibatches: 4
   tau: 0.01
   grad_clip: 1.0
-  weight_step: 2.0
-  weight_end: 2.0
+  weight_step: 0.5
+  weight_end: 0.5
 critic:
   enabled: false
   hidden: 256
@@ -120,10 +123,11 @@ probe:
   walk_speed: 1.0
   turn_range: 0.0
   stand_drift_weight: 0.5
+  walk_error_weight: 2.0
 goals:
   speed:
   - 0
-  - 2.0
+  - 1.0
   p_stand: 0.1
   direction_range: 0.5
   p_independent_facing: 0.2
