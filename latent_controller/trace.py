@@ -50,11 +50,7 @@ def fall_kind(height: np.ndarray, up: np.ndarray, h0: float, dt: float) -> dict[
 
 def summarize(tr, goal: dict[str, float], h0: float) -> dict[str, Any]:
     """One episode's record as plain lists, its time up and its fall."""
-    v = tr.arr("xy")
-    along = np.zeros(len(tr))
-    if len(tr) > 1:
-        vel = np.gradient(v, tr.dt, axis=0)
-        along = vel @ np.array([math.cos(goal["direction"]), math.sin(goal["direction"])])
+    along = tr.arr("velocity") @ np.array([math.cos(goal["direction"]), math.sin(goal["direction"])])
     height, up = tr.arr("height"), tr.arr("up")
     out = {"time_up": len(tr) * tr.dt - (tr.dt if tr.fell else 0.0), "fell": tr.fell, "start_height": h0,
            "height": height.tolist(), "speed": tr.arr("speed").tolist(), "along": along.tolist(),

@@ -14,7 +14,7 @@ DT = 0.03
 
 def test_fall_kind_names_what_came_first():
     n = 40
-    upright, level = np.ones(n), np.full(n, 1.0)
+    upright = np.ones(n)
     sinking = np.linspace(1.0, 0.5, n)  # below 0.85 from step 12
     tilting = np.linspace(1.0, 0.0, n)  # below 0.8 from step 9
     sank = trace.fall_kind(sinking, upright, 1.0, DT)
@@ -22,7 +22,7 @@ def test_fall_kind_names_what_came_first():
     assert sank["sink_time"] == pytest.approx(DT * (int(np.flatnonzero(sinking < 0.85)[0]) + 1))
     tipped = trace.fall_kind(sinking, tilting, 1.0, DT)
     assert tipped["kind"] == "tipped" and tipped["tilt_time"] < tipped["sink_time"]
-    none = trace.fall_kind(level, upright, 1.0, DT)
+    none = trace.fall_kind(upright, upright, 1.0, DT)
     assert none["kind"] is None and math.isnan(none["sink_time"])
 
 

@@ -44,7 +44,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.manual_seed(args.seed)
     try:
         ctrl, ckpt = load_controller(args.character, args.checkpoint)
-    except (FileNotFoundError, ImportError) as e:
+    except FileNotFoundError as e:
         print(f"error: cannot load a controller for '{args.character}': {e}", file=sys.stderr)
         return 2
     env = make_env(args.character)

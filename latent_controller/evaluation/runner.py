@@ -51,6 +51,7 @@ class Trace:
     names: list[str]
     xy: list = field(default_factory=list)
     speed: list = field(default_factory=list)
+    velocity: list = field(default_factory=list)  # root linear velocity, world xy (m/s)
     facing: list = field(default_factory=list)
     height: list = field(default_factory=list)
     up: list = field(default_factory=list)  # z of the root's z axis: 1 upright, 0 lying
@@ -71,7 +72,7 @@ class Trace:
     def arr(self, key: str) -> np.ndarray:
         a = np.asarray(getattr(self, key), dtype=bool if key == "contacts" else float)
         if a.size == 0:  # keep the per-step shape of an empty record
-            tail = {"xy": (2,), "contacts": (len(self.names),), "effector_pos": (len(self.names), 3)}.get(key, ())
+            tail = {"xy": (2,), "velocity": (2,), "contacts": (len(self.names),), "effector_pos": (len(self.names), 3)}.get(key, ())
             a = a.reshape(0, *tail)
         return a
 
@@ -136,6 +137,7 @@ class Runner:
         d = self.u.data
         tr.xy.append(d.qpos[:2].copy())
         tr.speed.append(info["root_speed"])
+        tr.velocity.append(info["root_velocity"])
         tr.facing.append(info["facing"])
         tr.height.append(info["root_height"])
         tr.up.append(float(d.xmat[1][8]))
