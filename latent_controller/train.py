@@ -48,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start the policy from this controller file (a best.pt or a shipped one) and keep the "
                         "world model, value and buffer of the run (--resume-from); the policy optimiser starts fresh "
                         "and --seed, if given, reseeds the run")
+    p.add_argument("--forget-best", action="store_true",
+                   help="with --resume-from: start this run's best-probe bar empty, so a branch (another seed or "
+                        "objective) keeps its own best-*.pt even below the score of the run it branches from")
     p.add_argument("--seed", type=int, default=None,
                    help="the run's seed; with --resume-from (or --init-controller) it branches the resumed run "
                         "onto new random streams; refused with --resume, which restores the saved ones")
@@ -172,6 +175,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if args.resume and args.init_controller:
         raise SystemExit("--init-controller starts a new OUT (with --resume-from or from scratch); "
                          "a run continued with --resume already holds the controller it adopted")
+    if args.forget_best and not args.resume_from:
+        raise SystemExit("--forget-best needs --resume-from: a new run starts with no bar, and a run continued "
+                         "with --resume keeps its own")
     if args.init_controller is not None:
         check_torch_file(args.init_controller, "controller checkpoint")
     if args.resume_from is not None:
@@ -204,6 +210,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 trainer.adopt_controller(args.init_controller)
             if args.seed is not None:
                 trainer.reseed(args.seed)  # a branch of the loaded run: --seed picks its random streams
+            if args.forget_best:
+                print(f"--forget-best: the checkpoint's best probe score {trainer.best_probe_score:.3f} is forgotten")
+                trainer.best_probe_score = -math.inf
         except BaseException:
             trainer.close()  # e.g. a checkpoint of another character: leave no worker processes behind
             raise

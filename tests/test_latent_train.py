@@ -277,6 +277,22 @@ def test_init_controller_grafts_a_policy_onto_a_run(tmp_path, capsys):
         assert what in err and "Traceback" not in err
 
 
+def test_forget_best_keeps_a_branch_s_own_best(tmp_path, capsys):
+    run(tmp_path / "a", "--iterations", "1", "--seed", "1")
+    src = tmp_path / "a" / "latest.pt"
+    data = torch.load(src, weights_only=False)
+    data["training"]["best_probe_score"] = 1e9  # a bar no probe of the branch reaches
+    torch.save(data, src)
+    every = ["--set", "probe.every_minutes=1e-6", "--iterations", "2", "--no-progress"]
+    main(["--out", str(tmp_path / "keep"), "--resume-from", str(src)] + every)
+    assert not (tmp_path / "keep" / "best.pt").exists()  # below the resumed bar: nothing kept
+    main(["--out", str(tmp_path / "own"), "--resume-from", str(src), "--forget-best"] + every)
+    assert (tmp_path / "own" / "best.pt").exists() and (tmp_path / "own" / "best-000002.pt").exists()
+    assert "1000000000.000 is forgotten" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--forget-best needs --resume-from"):
+        main(["--out", str(tmp_path / "keep"), "--resume", "--forget-best"])
+
+
 def test_seed_branches_a_resumed_run(tmp_path):
     run(tmp_path / "a", "--iterations", "2", "--seed", "1")
     src = str(tmp_path / "a" / "latest.pt")
