@@ -211,8 +211,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
             if args.seed is not None:
                 trainer.reseed(args.seed)  # a branch of the loaded run: --seed picks its random streams
             if args.forget_best:
-                print(f"--forget-best: the checkpoint's best probe score {trainer.best_probe_score:.3f} is forgotten")
-                trainer.best_probe_score = -math.inf
+                trainer.forget_best_probe("--forget-best")
         except BaseException:
             trainer.close()  # e.g. a checkpoint of another character: leave no worker processes behind
             raise

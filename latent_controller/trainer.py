@@ -528,9 +528,7 @@ class Trainer:
         saved_probe = probe_measure((data.get("config") or {}).get("probe", {}))
         if saved_probe != probe_measure(self.config["probe"]):
             # a score from other probe episodes is no bar: the next probe writes best.pt
-            print(f"probe changed {saved_probe} -> {probe_measure(self.config['probe'])}: "
-                  f"the checkpoint's best probe score {self.best_probe_score:.3f} is forgotten")
-            self.best_probe_score = -math.inf
+            self.forget_best_probe(f"probe changed {saved_probe} -> {probe_measure(self.config['probe'])}")
         if self.value is not None:
             if tr.get("value") is None:
                 raise ValueError(f"cannot resume from {path} with value.enabled: the checkpoint has no fall-risk value "
@@ -564,8 +562,15 @@ class Trainer:
         check_compatible(path, ctrl, self.meta, self.controller.network_config, "start the policy from it")
         self.controller.load_state_dict(data["networks"])
         self.opt_policy = self._policy_optimizer()
-        self.best_probe_score = -math.inf
+        self.forget_best_probe(f"--init-controller {path}")
         self.controller.train()
+
+    def forget_best_probe(self, why: str) -> None:
+        """Drop the best-probe bar, so the next probe writes ``best.pt`` (a changed probe measure, an
+        adopted controller, a branch that keeps its own best)."""
+        if self.best_probe_score > -math.inf:
+            print(f"{why}: the checkpoint's best probe score {self.best_probe_score:.3f} is forgotten")
+        self.best_probe_score = -math.inf
 
     def reseed(self, seed: int) -> None:
         """New random streams for the trainer and the collector (a grafted run's second seed; a

@@ -50,7 +50,6 @@ class Trace:
     dt: float
     names: list[str]
     xy: list = field(default_factory=list)
-    speed: list = field(default_factory=list)
     velocity: list = field(default_factory=list)  # root linear velocity, world xy (m/s)
     facing: list = field(default_factory=list)
     height: list = field(default_factory=list)
@@ -63,7 +62,12 @@ class Trace:
     unstable: bool = False
 
     def __len__(self) -> int:
-        return len(self.speed)
+        return len(self.velocity)
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Horizontal root speed per step (m/s): the norm of ``velocity``."""
+        return np.hypot(*self.arr("velocity").T)
 
     @property
     def fell(self) -> bool:
@@ -136,7 +140,6 @@ class Runner:
     def _record(self, tr: Trace, info: dict) -> None:
         d = self.u.data
         tr.xy.append(d.qpos[:2].copy())
-        tr.speed.append(info["root_speed"])
         tr.velocity.append(info["root_velocity"])
         tr.facing.append(info["facing"])
         tr.height.append(info["root_height"])
