@@ -10,7 +10,12 @@
   uniformly from [-pi, pi) by its seed, and the error is that of the velocity *along* it, so a
   character that walks the wrong way fails (M2: >= 9/10 each);
 * **switch**: stand for 3 s, then 1.2 m/s for 7 s; **stop**: 1.2 m/s for 5 s, then stand for 5 s
-  (M2: >= 9/10 survive each).
+  (M2: >= 9/10 survive each);
+* **energy**: walk 1.3 m/s straight ahead for 10 s at the lowest and at the highest energy goal of
+  the env's range, the same seed for both; a pair counts when both walks stay up within 0.2 m/s.
+  Its net cost of transport (J/kg/m, basal removed) is measured over the steps after the settle.
+  (Energy: >= 9/10 pairs count and in >= 9/10 the walk at the lowest goal costs less per metre;
+  the mean costs are reported beside it.)
 
 ``--tasks walk_1.5,any_1.5`` measures only the tasks named (the same seeds and rule, so a row is
 the full run's row); M1 / M2 are then reported only if all of their tasks are among them.
@@ -46,6 +51,7 @@ SWITCH_AT_S, SWITCH_SPEED = 3.0, 1.2
 STOP_AT_S = 5.0
 PASS_SHARE = 0.9  # M1 and M2: >= 9 of 10 episodes
 MAX_SPEED_ERROR = 0.2
+ENERGY_TASK, ENERGY_SPEED = "energy", 1.3
 
 
 def episode_direction(seed: int) -> float:
@@ -81,7 +87,7 @@ TASKS = tasks_for("humanoid")
 def check_tasks(tasks: Sequence[str] | None, character: str = "humanoid") -> list[str]:
     """The task names to measure, in :func:`tasks_for` order (None: all); an unknown name is a
     ``ValueError`` naming it and the character's valid ones."""
-    valid = tasks_for(character)
+    valid = [*tasks_for(character), ENERGY_TASK]
     if tasks is None:
         return list(valid)
     unknown = [t for t in tasks if t not in valid]
@@ -94,7 +100,7 @@ def check_tasks(tasks: Sequence[str] | None, character: str = "humanoid") -> lis
 def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000,
             tasks: Sequence[str] | None = None) -> dict[str, Any]:
     """The milestone measures for one controller (see the module docstring): every task, or the
-    ``tasks`` named; M1 / M2 are None unless all of their tasks were measured."""
+    ``tasks`` named; M1 / M2 / Energy are None unless all of their tasks were measured."""
     all_tasks = tasks_for(ctrl.character)
     names = check_tasks(tasks, ctrl.character)
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
@@ -104,6 +110,9 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
                            "max_goal_turn": float(getattr(ctrl, "max_goal_turn", 0.0))}
     try:
         for name in names:
+            if name == ENERGY_TASK:
+                out[name] = _energy_row(env, ctrl, episodes, seed, steps)
+                continue
             start_speed, speed, switch_s, anywhere = all_tasks[name]
             switch = None if switch_s is None else (int(round(switch_s[0] / env.unwrapped.dt)), switch_s[1])
             dirs = [episode_direction(seed + i) if anywhere else 0.0 for i in range(episodes)]
@@ -127,7 +136,35 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     out["M1"] = out["stand"]["full"] >= need if "stand" in out else None
     m2 = {t: "full" if t in ("switch", "stop") else "passed" for t in all_tasks if t != "stand"}
     out["M2"] = all(out[t][k] >= need for t, k in m2.items()) if all(t in out for t in m2) else None
+    e = out.get(ENERGY_TASK)
+    out["Energy"] = None if e is None else bool(e["pairs"] >= need and e["cheaper_at_low"] >= need)
     return out
+
+
+def _energy_row(env: gym.Env, ctrl: LatentController, episodes: int, seed: int, steps: int) -> dict[str, Any]:
+    """The energy task: per seed, a walk at the lowest and one at the highest energy goal."""
+    lo, hi = (float(x) for x in env.unwrapped.goal_ranges["energy"])
+    row: dict[str, Any] = {"speed": ENERGY_SPEED, "energy_goals": [lo, hi]}
+    cots: dict[str, list[float]] = {}
+    for label, energy in (("low", lo), ("high", hi)):
+        eps = [run_episode(env, ctrl, {**STAND, "speed": ENERGY_SPEED, "energy": energy}, seed + i, steps)
+               for i in range(episodes)]
+        walked = [e.full and e.speed_error <= MAX_SPEED_ERROR and not math.isnan(e.net_cot) for e in eps]
+        cots[label] = [e.net_cot if w else math.nan for e, w in zip(eps, walked)]
+        row[label] = {"time_up_mean": float(np.mean([e.time_up for e in eps])), "walked": int(sum(walked)),
+                      "speed_mean": _nanmean([e.speed if e.full else math.nan for e in eps]),
+                      "energy_rate_mean": _nanmean([e.energy_rate if e.full else math.nan for e in eps]),
+                      "net_cot": [None if math.isnan(c) else c for c in cots[label]]}
+    pairs = [(a, b) for a, b in zip(cots["low"], cots["high"]) if not (math.isnan(a) or math.isnan(b))]
+    row["pairs"] = len(pairs)
+    row["cheaper_at_low"] = int(sum(a < b for a, b in pairs))
+    row["net_cot_low_mean"] = float(np.mean([a for a, _ in pairs])) if pairs else None
+    row["net_cot_high_mean"] = float(np.mean([b for _, b in pairs])) if pairs else None
+    return row
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f}"
 
 
 def _nanmean(xs: list[float]) -> float | None:
@@ -152,7 +189,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                    help="rad: bound the goal turn the encoder is shown (0 = goals as they are; default: the checkpoint's)")
     p.add_argument("--tasks", default=None, metavar="NAME[,NAME...]",
                    help="measure only these tasks (M1 / M2 are reported only when all of theirs are): stand, walk_V, "
-                        "any_V, switch, stop; V = 0.5, 1.0, 1.5 (ostrich: 0.7, 1.4, 2.0)")
+                        "any_V, switch, stop, energy; V = 0.5, 1.0, 1.5 (ostrich: 0.7, 1.4, 2.0)")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
     asked = None if args.tasks is None else [t.strip() for t in args.tasks.split(",") if t.strip()]
@@ -182,6 +219,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
           f"{f'at most {ctrl.max_goal_turn:g} rad' if 0 < ctrl.max_goal_turn < math.pi else 'as asked'}")
     for name in tasks:
         r = res[name]
+        if name == ENERGY_TASK:
+            for label in ("low", "high"):
+                c = r[label]
+                print(f"energy {label:4s} goal {r['energy_goals'][label == 'high']:g} W/kg: up {c['time_up_mean']:5.2f} s  "
+                      f"walked {c['walked']}/{args.episodes}  rate {_fmt(c['energy_rate_mean'])} W/kg")
+            print(f"energy   net cost of transport at {ENERGY_SPEED:g} m/s, lowest / highest goal: {_fmt(r['net_cot_low_mean'])} / "
+                  f"{_fmt(r['net_cot_high_mean'])} J/kg/m over {r['pairs']} pairs (cheaper at the lowest in "
+                  f"{r['cheaper_at_low']})")
+            continue
         err, speed = r["speed_error_mean"], r["speed_mean"]
         print(f"{name:8s} up {r['time_up_mean']:5.2f} s  full {r['full']}/{args.episodes}  "
               f"speed {'-' if speed is None else f'{speed:.2f}'} m/s  err {'-' if err is None else f'{err:.2f}'} m/s  "
@@ -189,7 +235,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     verdict = {True: "pass", False: "fail", None: "not measured (--tasks)"}
     speeds = "/".join(f"{v:g}" for v in walk_speeds(ctrl.character))
     print(f"M1 (stand >= 9/10): {verdict[res['M1']]};  M2 (walk and any direction at {speeds} "
-          f">= 9/10 with error <= {MAX_SPEED_ERROR}, switch and stop >= 9/10): {verdict[res['M2']]}")
+          f">= 9/10 with error <= {MAX_SPEED_ERROR}, switch and stop >= 9/10): {verdict[res['M2']]};  "
+          f"Energy (>= 9/10 pairs walk and are cheaper per metre at the lowest goal): {verdict[res['Energy']]}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=2)

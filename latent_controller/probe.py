@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from freemusco_envs.energy import BASAL_RATE, cost_of_transport
 from latent_controller import state_features as sf
 from latent_controller.controller import LatentController, draw_latent_noise
 from latent_controller.world_model import WorldModel
@@ -74,8 +75,10 @@ class Episode:
     """One deterministic episode from reset: ``time_up`` (s), ``full`` (up for every control
     step), ``speed_error`` (m/s, |mean root speed - goal speed| after the settle following the
     last goal change; NaN if it fell before), the first ``record + 1`` sim states, the initial goal
-    vector, and over the same measured steps the mean root ``speed`` and ``along_error``
-    (|mean velocity along the goal's travel direction - goal speed|: walking the wrong way counts)."""
+    vector, and over the same measured steps the mean root ``speed``, ``along_error`` (|mean
+    velocity along the goal's travel direction - goal speed|: walking the wrong way counts), the
+    mean metabolic ``energy_rate`` (W/kg, basal included), the root's net ``distance`` (m) and the
+    ``net_cot``, net cost of transport (J/kg/m, basal removed; NaN under 0.05 m)."""
 
     time_up: float
     full: bool
@@ -84,6 +87,9 @@ class Episode:
     goal_vector: np.ndarray
     speed: float = math.nan
     along_error: float = math.nan
+    energy_rate: float = math.nan
+    distance: float = math.nan
+    net_cot: float = math.nan
 
 
 def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], seed: int, steps: int,
@@ -100,16 +106,18 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
     settle = int(round(SETTLE_S / dt))
     target, heading = _speed_and_heading(env)
     velocities: list[np.ndarray] = []
+    rates: list[float] = []
     t = up = 0
     for t in range(1, steps + 1):
         if switch is not None and t == switch[0]:
             env.unwrapped.set_goal(**switch[1])
-            (target, heading), settle, velocities = _speed_and_heading(env), t + settle, []
+            (target, heading), settle, velocities, rates = _speed_and_heading(env), t + settle, [], []
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
         if t <= record:
             states.append(np.array(info["sim_state"], dtype=np.float64))
         if t > settle:
             velocities.append(np.asarray(info["root_velocity"], dtype=np.float64))
+            rates.append(float(info["energy"]))
         up = t - int(terminated)  # the fall step does not count as time up
         if terminated or truncated:
             break
@@ -117,8 +125,10 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
         return Episode(up * dt, up == steps, math.nan, states, goal_vec)
     v = np.stack(velocities)
     speed = float(np.linalg.norm(v, axis=1).mean())
+    distance = float(np.linalg.norm(v.sum(0)) * dt)
+    net_cot = cost_of_transport(rates, dt, distance, net=True, basal_rate=BASAL_RATE) if distance >= 0.05 else math.nan
     return Episode(up * dt, up == steps, abs(speed - target), states, goal_vec, speed,
-                   abs(float(v.mean(0) @ heading) - target))
+                   abs(float(v.mean(0) @ heading) - target), float(np.mean(rates)), distance, net_cot)
 
 
 def _speed_and_heading(env: gym.Env) -> tuple[float, np.ndarray]:

@@ -282,6 +282,8 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     class Upright:  # never falls; a goal switch is recorded
         unwrapped = None
 
+        goal_ranges = {"energy": (0.0, 30.0)}
+
         def __init__(self):
             self.unwrapped, self.dt, self.switched = self, 0.03, []
 
@@ -291,7 +293,7 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
 
         def step(self, action):
             return np.zeros(3), 0.0, False, False, {"sim_state": np.zeros(4), "root_speed": 1.0,
-                                                    "root_velocity": np.array([-1.0, 0.0])}
+                                                    "root_velocity": np.array([-1.0, 0.0]), "energy": 2.2}
 
         def set_goal(self, **goal):
             self.switched.append(goal)
@@ -318,18 +320,37 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     back = run_episode(env, Ctrl(), {"speed": 1.0, "direction": 0.0}, 0, 333)
     assert back.speed_error == pytest.approx(0.0) and back.along_error == pytest.approx(2.0)
     assert run_episode(env, Ctrl(), {"speed": 1.0, "direction": math.pi}, 0, 333).along_error == pytest.approx(0.0)
+    # 1 m/s at 2.2 W/kg: 1.0 W/kg above the 1.2 basal for 1 s per metre, over the steps after the settle
+    assert back.energy_rate == pytest.approx(2.2) and back.net_cot == pytest.approx(1.0)
+    assert back.distance == pytest.approx(0.03 * (333 - round(2.0 / 0.03)))
 
     goals = []
+    cheaper_at = {"low": 1.0, "high": 2.0}  # net cost of transport by energy goal
 
     def fake(env, ctrl, goal, seed, steps, switch=None):
         goals.append((goal, switch))
-        return Episode(steps * 0.03, True, 0.1, [], None, 1.0, 0.1)
+        cot = cheaper_at["low" if goal.get("energy", 0.0) == 0.0 else "high"]
+        return Episode(steps * 0.03, True, 0.1, [], None, 1.0, 0.1, 2.0, 8.0, cot)
 
     monkeypatch.setattr(milestones, "run_episode", fake)
     monkeypatch.setattr(milestones.gym, "make", lambda *a, **k: Upright())
     res = milestones.measure(Ctrl(), episodes=2, seconds=10.0)
     assert res["stand"]["full"] == 2 and res["M1"]
     assert res["switch"]["full"] == 2 and res["stop"]["full"] == 2 and res["M2"]
+    # energy: 1.3 m/s at the env's lowest and highest energy goal, the same seeds; cheaper at the lowest passes
+    e = res["energy"]
+    assert e["energy_goals"] == [0.0, 30.0] and e["pairs"] == 2 and e["cheaper_at_low"] == 2 and res["Energy"] is True
+    assert sorted(g["energy"] for g, _ in goals if "energy" in g) == [0.0, 0.0, 30.0, 30.0]
+    assert {g["speed"] for g, _ in goals if "energy" in g} == {1.3}
+    cheaper_at.update(low=2.0, high=1.0)
+    assert milestones.measure(Ctrl(), episodes=2, tasks=["energy"])["Energy"] is False
+    cheaper_at.update(low=1.0, high=2.0)
+    # cheaper on average but in only half the pairs (a coin toss) is not a pass
+    monkeypatch.setattr(milestones, "run_episode", lambda env, ctrl, goal, seed, steps, switch=None: Episode(
+        9.99, True, 0.1, [], None, 1.3, 0.1, 2.0, 8.0, (1.0 if seed % 2 else 5.5) if goal["energy"] else 3.0))
+    half = milestones.measure(Ctrl(), episodes=10, tasks=["energy"])["energy"]
+    assert half["net_cot_low_mean"] < half["net_cot_high_mean"] and half["cheaper_at_low"] == 5
+    assert milestones.measure(Ctrl(), episodes=10, tasks=["energy"])["Energy"] is False
     # any direction: each episode's own direction, faced; the stop starts walking and ends standing
     dirs = res["any_1.0"]["directions"]
     assert len(set(dirs)) == 2 and all(-math.pi <= d < math.pi for d in dirs)
@@ -343,13 +364,15 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
                             else Episode(9.99, True, 0.1, [], None, 1.0, 0.1))
         res = milestones.measure(Ctrl(), episodes=10)
         assert res["M1"] is passes and res["M2"] is passes
+        # a fall leaves its pair out; the verdict needs >= 9/10 pairs (these episodes have no cost: none count)
+        assert res["energy"]["pairs"] == 0 and res["Energy"] is False
     # a subset: the same seeds and rule for the tasks named, in TASKS order; no verdict without all of one's tasks
     goals.clear()
     monkeypatch.setattr(milestones, "run_episode", fake)
     sub = milestones.measure(Ctrl(), episodes=2, tasks=["any_1.5", "stand"])
     assert [k for k in milestones.TASKS if k in sub] == ["stand", "any_1.5"]
     assert sub["any_1.5"]["directions"] == res["any_1.5"]["directions"][:2] and len(goals) == 4
-    assert sub["M1"] is True and sub["M2"] is None
+    assert sub["M1"] is True and sub["M2"] is None and sub["Energy"] is None
     with pytest.raises(ValueError, match="'walk_2.0'.*walk_1.5"):
         milestones.measure(Ctrl(), episodes=2, tasks=["walk_2.0"])
     # the ostrich's M2 asks 0.7 / 1.4 / 2.0 m/s (the walking issue's M3)
@@ -360,7 +383,7 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     res = milestones.measure(Ostrich(), episodes=2)
     assert [k for k in milestones.tasks_for("ostrich") if k.startswith("walk")] == ["walk_0.7", "walk_1.4", "walk_2.0"]
     assert "walk_2.0" in res and "walk_1.5" not in res and res["M2"] is True
-    assert sorted({g["speed"] for g, _ in goals}) == [0.0, 0.7, 1.2, 1.4, 2.0]
+    assert sorted({g["speed"] for g, _ in goals}) == [0.0, 0.7, 1.2, 1.3, 1.4, 2.0]
 
 
 def test_milestones_cli_measures_the_tasks_named(tmp_path, capsys):

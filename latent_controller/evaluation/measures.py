@@ -13,6 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from freemusco_envs.energy import BASAL_RATE, cost_of_transport
 from latent_controller import gait
 from latent_controller.evaluation.config import EvalConfig
 from latent_controller.evaluation.runner import Decode, Policy, Runner, Trace, to_action, wrap_angle
@@ -174,11 +175,6 @@ def _cost_of_transport(rates: np.ndarray, dt: float, distance: float) -> tuple[f
     """(gross, net) J/kg/m; NaN when the character barely moved."""
     if distance < 0.05 or rates.size == 0 or not np.isfinite(rates).all():
         return float("nan"), float("nan")
-    try:
-        from freemusco_envs.energy import BASAL_RATE, cost_of_transport
-    except ImportError:  # TODO: drop once freemusco_envs.energy.cost_of_transport is always present
-        gross = float(rates.sum() * dt / distance)
-        return gross, float((rates - 1.2).sum() * dt / distance)
     return (float(cost_of_transport(rates, dt, distance)),
             float(cost_of_transport(rates, dt, distance, net=True, basal_rate=BASAL_RATE)))
 
