@@ -59,7 +59,7 @@ policy:
 objective:
   terms:
     vel:
-      weight: 3.0
+      weight: 1.5
       form: averaged
     dir:
       weight: 0.5
