@@ -138,6 +138,26 @@ def test_evaluate_end_to_end_constant_policy(tmp_path):
     assert (tmp_path / "metrics.md").read_text().startswith("# Evaluation: humanoid")
 
 
+def test_evaluation_with_a_sampled_latent_repeats_with_its_seed():
+    """The shipped controllers run a sampled latent from an unseeded generator: each episode
+    reseeds it, so the same seed gives the same rows whatever ran before."""
+    from latent_controller import load_controller
+    from latent_controller.evaluation import EvalConfig, make_env
+    from latent_controller.evaluation.measures import measure_speed_tracking
+
+    ctrl, _ = load_controller("humanoid", None)
+    assert ctrl.latent_noise > 0
+    cfg = EvalConfig(speeds=(1.0,), settle_s=0.3, track_s=0.6, track_window_s=0.3)
+    env = make_env("humanoid")
+    try:
+        first = measure_speed_tracking(env, ctrl.act, (1.0,), cfg, seed=3)
+        ctrl.act(env.reset(seed=9)[0])  # draws from the generator between the two
+        again = measure_speed_tracking(env, ctrl.act, (1.0,), cfg, seed=3)
+    finally:
+        env.close()
+    assert first["per_speed"] == again["per_speed"]
+
+
 def test_turn_time_and_cli_help(capsys):
     from latent_controller.evaluate import main  # the CLI shim
     from latent_controller.evaluation.measures import _turn_time

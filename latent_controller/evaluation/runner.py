@@ -107,6 +107,11 @@ class Runner:
         return max(1, int(round(seconds / self.dt)))
 
     def reset(self, seed: int, **goal: Any) -> None:
+        # a sampled run-time latent repeats with the episode's seed (as in the probe and milestones):
+        # the controller's own generator is unseeded, so without this no evaluation would repeat
+        owner = getattr(self.policy, "__self__", None)
+        if hasattr(owner, "set_latent_noise"):
+            owner.set_latent_noise(seed=int(seed))
         self.obs, info = self.u.reset(seed=int(seed), options={"goal": {"speed": 0.0, **goal}})
         self.sim_state = info["sim_state"]
         rot = self.u.data.xmat[1].reshape(3, 3)
