@@ -18,7 +18,7 @@
   the mean costs are reported beside it.)
 
 ``--tasks walk_1.5,any_1.5`` measures only the tasks named (the same seeds and rule, so a row is
-the full run's row); M1 / M2 are then reported only if all of their tasks are among them.
+the full run's row); M1 / M2 / Energy are then reported only if all of their tasks are among them.
 
 Episodes use seeds ``--seed + i``, the default reset noise and a fixed initial heading. The
 controller runs its own run-time latent (``latent_noise``: the one it was trained with) unless
@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--max-goal-turn", type=float, default=None,
                    help="rad: bound the goal turn the encoder is shown (0 = goals as they are; default: the checkpoint's)")
     p.add_argument("--tasks", default=None, metavar="NAME[,NAME...]",
-                   help="measure only these tasks (M1 / M2 are reported only when all of theirs are): stand, walk_V, "
+                   help="measure only these tasks (M1 / M2 / Energy are reported only when all of theirs are): stand, walk_V, "
                         "any_V, switch, stop, energy; V = 0.5, 1.0, 1.5 (ostrich: 0.7, 1.4, 2.0)")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
