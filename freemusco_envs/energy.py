@@ -93,6 +93,7 @@ __all__ = [
     "energy_terms",
     "metabolic_rate",
     "cost_of_transport",
+    "measured_cost_of_transport",
     "MuscleEnergyModel",
 ]
 
@@ -344,6 +345,17 @@ def cost_of_transport(energy_rates_wkg, dt, distance, net=False, basal_rate=BASA
     energy = rates.sum(axis=-1) * dt  # J/kg
     out = energy / dist
     return float(out) if out.ndim == 0 else out
+
+
+def measured_cost_of_transport(energy_rates_wkg, dt, distance, min_distance=0.05):
+    """``(gross, net)`` cost of transport (J/kg/m, net: ``BASAL_RATE`` removed) of a recorded walk;
+    ``(nan, nan)`` when it covered less than ``min_distance`` m or a rate is not finite (a character
+    that stood still or blew up has no cost per metre)."""
+    rates = np.asarray(energy_rates_wkg, dtype=float)
+    if not distance >= min_distance or rates.size == 0 or not np.isfinite(rates).all():
+        return float("nan"), float("nan")
+    return (float(cost_of_transport(rates, dt, distance)),
+            float(cost_of_transport(rates, dt, distance, net=True, basal_rate=BASAL_RATE)))
 
 
 # ------------------------------------------------------------------------------------- model

@@ -230,7 +230,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             continue
         err, speed = r["speed_error_mean"], r["speed_mean"]
         print(f"{name:8s} up {r['time_up_mean']:5.2f} s  full {r['full']}/{args.episodes}  "
-              f"speed {'-' if speed is None else f'{speed:.2f}'} m/s  err {'-' if err is None else f'{err:.2f}'} m/s  "
+              f"speed {_fmt(speed)} m/s  err {_fmt(err)} m/s  "
               f"passed {r['passed']}/{args.episodes}")
     verdict = {True: "pass", False: "fail", None: "not measured (--tasks)"}
     speeds = "/".join(f"{v:g}" for v in walk_speeds(ctrl.character))

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from freemusco_envs.energy import BASAL_RATE, cost_of_transport
+from freemusco_envs.energy import measured_cost_of_transport
 from latent_controller import state_features as sf
 from latent_controller.controller import LatentController, draw_latent_noise
 from latent_controller.world_model import WorldModel
@@ -126,9 +126,9 @@ def run_episode(env: gym.Env, ctrl: LatentController, goal: dict[str, float], se
     v = np.stack(velocities)
     speed = float(np.linalg.norm(v, axis=1).mean())
     distance = float(np.linalg.norm(v.sum(0)) * dt)
-    net_cot = cost_of_transport(rates, dt, distance, net=True, basal_rate=BASAL_RATE) if distance >= 0.05 else math.nan
     return Episode(up * dt, up == steps, abs(speed - target), states, goal_vec, speed,
-                   abs(float(v.mean(0) @ heading) - target), float(np.mean(rates)), distance, net_cot)
+                   abs(float(v.mean(0) @ heading) - target), float(np.mean(rates)), distance,
+                   measured_cost_of_transport(rates, dt, distance)[1])
 
 
 def _speed_and_heading(env: gym.Env) -> tuple[float, np.ndarray]:

@@ -430,3 +430,12 @@ def test_cost_of_transport_by_hand():
 def test_cost_of_transport_rejects_nonpositive_distance(distance):
     with pytest.raises(ValueError):
         E.cost_of_transport(np.ones((2, 3)), 0.03, distance)
+
+
+def test_measured_cost_of_transport_has_none_for_a_walk_that_did_not_move():
+    rates = np.full(4, 3.2)
+    assert E.measured_cost_of_transport(rates, 0.5, 2.0) == pytest.approx((3.2, 2.0))
+    for distance in (0.0, 0.04, float("nan")):  # stood still (or no distance): no cost per metre
+        assert all(np.isnan(E.measured_cost_of_transport(rates, 0.5, distance)))
+    assert all(np.isnan(E.measured_cost_of_transport([3.2, np.inf], 0.5, 2.0)))  # a blown-up rate
+    assert all(np.isnan(E.measured_cost_of_transport([], 0.5, 2.0)))

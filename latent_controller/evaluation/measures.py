@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from freemusco_envs.energy import BASAL_RATE, cost_of_transport
+from freemusco_envs.energy import measured_cost_of_transport
 from latent_controller import gait
 from latent_controller.evaluation.config import EvalConfig
 from latent_controller.evaluation.runner import Decode, Policy, Runner, Trace, to_action, wrap_angle
@@ -171,14 +171,6 @@ def measure_robustness(env, policy: Policy, cfg: EvalConfig, speed_max: float, s
     }
 
 
-def _cost_of_transport(rates: np.ndarray, dt: float, distance: float) -> tuple[float, float]:
-    """(gross, net) J/kg/m; NaN when the character barely moved."""
-    if distance < 0.05 or rates.size == 0 or not np.isfinite(rates).all():
-        return float("nan"), float("nan")
-    return (float(cost_of_transport(rates, dt, distance)),
-            float(cost_of_transport(rates, dt, distance, net=True, basal_rate=BASAL_RATE)))
-
-
 def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, progress=None) -> dict:
     """At each of ``gait_speeds`` with a low and a high energy goal: measured metabolic rate, cost
     of transport and gait measures over the last ``gait_window_s`` of ``gait_s``."""
@@ -200,7 +192,7 @@ def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, pro
             w = tr.window(cfg.gait_window_s)
             ws = _window_speeds(tr, cfg.gait_window_s)
             rates = tr.arr("energy")[w]
-            gross, net = _cost_of_transport(rates, tr.dt, ws["distance"])
+            gross, net = measured_cost_of_transport(rates, tr.dt, ws["distance"])
             g = gait.gait_summary(tr.arr("contacts")[w], tr.names, tr.dt, speed=ws["speed_disp"],
                                   foot_positions=tr.arr("effector_pos")[w], min_steps=cfg.contact_min_steps)
             key = f"v{v_cmd:g}_{label}"
