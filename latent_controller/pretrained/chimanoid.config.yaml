@@ -120,14 +120,14 @@ probe:
   every_minutes: 4
   episodes: 4
   seconds: 10.0
-  walk_speed: 1.0
+  walk_speed: 1.5
   turn_range: 0.0
   stand_drift_weight: 0.5
   walk_error_weight: 2.0
 goals:
   speed:
   - 0
-  - 1.6
+  - 2.0
   p_stand: 0.3
   direction_range: 0.5
   p_independent_facing: 0.2
