@@ -6,7 +6,7 @@
 Rolls the policy out deterministically for ``--steps`` control steps and, on the observations it
 visited, prints: the std (``exp(log_std)``), the mean action ``mu`` per dimension (median / p99 /
 max of ``|mu|``, the share of dimensions past the Box's [-1, 1] clip), ``|mu|`` against the noise's
-norm ``|sigma| ``, and the angle between the latent the deterministic action picks and the one a
+norm ``|sigma|``, and the angle between the latent the deterministic action picks and the one a
 sampled action picks (both clipped as SB3 clips, then put on the unit sphere as the wrapper's
 ``direction`` mode does). In direction mode only ``a / |a|`` matters, so a growing ``|mu|`` narrows
 the latent's exploration with no change in ``log_std``; dimensions past the clip are moved by the
@@ -20,8 +20,8 @@ import argparse
 import gymnasium as gym
 import numpy as np
 
-import freemusco_envs  # noqa: F401  (registers the env ids)
-import tasks  # noqa: F401
+import freemusco_envs  # noqa: F401  (registers the env ids, the tasks' included)
+from latent_controller.networks import normalize_latent
 from tasks.policies import load_policy, trained_env_kwargs
 
 
@@ -39,8 +39,7 @@ def main() -> None:
     import torch
 
     policy = load_policy(args.env, args.policy)
-    kwargs = trained_env_kwargs(policy.source) if policy.source else {}
-    env = gym.make(args.env, **kwargs)
+    env = gym.make(args.env, **trained_env_kwargs(policy.source))  # e.g. the action_mode it was trained in
     obs, _ = env.reset(seed=args.seed)
     seen = []
     for _ in range(args.steps):
@@ -54,20 +53,17 @@ def main() -> None:
     x = torch.as_tensor(np.stack(seen), dtype=torch.float32)
     with torch.no_grad():
         dist = sb3.get_distribution(x).distribution
-        mu, std = dist.mean.numpy(), dist.stddev.numpy()
-    low, high = policy.action_space.low, policy.action_space.high
-    rng = np.random.default_rng(args.seed)
-
-    def unit(a: np.ndarray) -> np.ndarray:
-        a = np.clip(a, low, high)
-        return a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-6)
-
-    eps = rng.standard_normal((args.samples,) + mu.shape).astype(np.float32)
-    cos = np.sum(unit(mu[None] + std[None] * eps) * unit(mu)[None], axis=-1).clip(-1, 1)
-    angle = np.degrees(np.arccos(cos))
+        mu, std = dist.mean, dist.stddev
+        low, high = (torch.as_tensor(b) for b in (policy.action_space.low, policy.action_space.high))
+        # SB3 clips to the Box, then the direction mode puts the action on the sphere
+        eps = torch.randn((args.samples,) + tuple(mu.shape), generator=torch.Generator().manual_seed(args.seed))
+        sampled = normalize_latent(torch.clamp(mu + std * eps, low, high))
+        cos = (sampled * normalize_latent(torch.clamp(mu, low, high))).sum(-1).clamp(-1, 1)
+        angle = torch.rad2deg(torch.arccos(cos)).numpy()
+    mu, std, low, high = mu.numpy(), std.numpy(), low.numpy(), high.numpy()
     a = np.abs(mu)
     d = mu.shape[1]
-    print(f"{args.env} {policy.source or '(shipped)'}: {len(seen)} observations, {d}-d action")
+    print(f"{args.env} {policy.source}: {len(seen)} observations, {d}-d action")
     print(f"std            mean {std.mean():.3f}  (log_std {np.log(std).mean():.2f}; min {std.min():.3f}, max {std.max():.3f})")
     print(f"|mu| per dim   median {np.median(a):.2f}  p99 {np.quantile(a, 0.99):.2f}  max {a.max():.2f};"
           f" past the clip {100 * np.mean((mu < low) | (mu > high)):.1f} %")
