@@ -85,6 +85,13 @@ def parse_set(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def check_average_tau(value: Any) -> float:
+    """``policy.average_tau`` as a float in [0, 1] (0 = off), else a ``ConfigError`` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+        raise ConfigError(f"policy.average_tau must be a number in [0, 1] (0 = off), got {value!r}")
+    return float(value)
+
+
 def validate(cfg: Mapping[str, Any]) -> None:
     """Value checks that a merge cannot express."""
     forms = ("averaged", "step")
@@ -103,6 +110,7 @@ def validate(cfg: Mapping[str, Any]) -> None:
         v = lp[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
             raise ConfigError(f"policy.logit_penalty.{key} must be a number >= 0, got {v!r}")
+    check_average_tau(cfg["policy"]["average_tau"])
     if cfg["curriculum"]["widen_on"] not in ("falls", "probe"):
         raise ConfigError(f"curriculum.widen_on must be 'falls' or 'probe', got {cfg['curriculum']['widen_on']!r}")
     if cfg["device"] not in ("cpu", "cuda") and not str(cfg["device"]).startswith("cuda:"):

@@ -7,10 +7,17 @@ copy of themselves; this holds the three pieces and their checkpoint state once.
 from __future__ import annotations
 
 import copy
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import torch
 from torch import nn
+
+
+@torch.no_grad()
+def polyak_(target: Iterable[torch.Tensor], online: Iterable[torch.Tensor], tau: float) -> None:
+    """``target <- (1 - tau) * target + tau * online``, tensor by tensor, in place."""
+    for pt, p in zip(target, online, strict=True):
+        pt.lerp_(p, tau)
 
 
 class TargetNetwork:
@@ -23,10 +30,8 @@ class TargetNetwork:
         self.opt = torch.optim.RAdam(net.parameters(), lr=lr)
         self.key = key  # the online network's name in checkpoints ("value", "critic")
 
-    @torch.no_grad()
     def polyak(self, tau: float) -> None:
-        for p, pt in zip(self.net.net.parameters(), self.target.net.parameters()):
-            pt.lerp_(p, tau)
+        polyak_(self.target.net.parameters(), self.net.net.parameters(), tau)
 
     def state_dict(self) -> dict[str, Any]:
         return {self.key: self.net.state_dict(), "target": self.target.state_dict(), "opt": self.opt.state_dict()}

@@ -260,7 +260,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 last_probe = time.monotonic()
                 if last["probe/score"] > trainer.best_probe_score:
                     trainer.best_probe_score = last["probe/score"]
-                    trainer.controller.save(out / "best.pt", extra={"probe": {k: v for k, v in last.items()
+                    trainer.judged_controller.save(out / "best.pt", extra={"probe": {k: v for k, v in last.items()
                                                                                if k.startswith(("probe/", "wm/onpolicy"))},
                                                                      "iteration": trainer.iteration,
                                                                      "env_steps": trainer.env_steps,
@@ -298,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         reason = "interrupted"
     finally:
         trainer.save(str(ckpt))
-        trainer.controller.save(out / "controller.pt")  # controller only (small; for shipping)
+        trainer.judged_controller.save(out / "controller.pt")  # controller only (small; for shipping)
         log.close()
         if bar is not None:
             bar.close()
@@ -314,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         flush=True,
     )
     return {"iterations": n, "iteration": trainer.iteration, "reason": reason, "mean_times": means,
-            "last": last, "checkpoint": str(ckpt), "controller": trainer.controller}
+            "last": last, "checkpoint": str(ckpt), "controller": trainer.judged_controller}
 
 
 if __name__ == "__main__":

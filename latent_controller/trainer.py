@@ -44,6 +44,7 @@ from latent_controller.file_checks import BadFileError
 from latent_controller.objectives import (TERMS, Trajectory, kl_weight, locomotion_objective, logit_penalty,
                                           saturated_share)
 from latent_controller.probe import probe_keys, probe_measure, run_probe
+from latent_controller.weight_average import WeightAverage
 from latent_controller.threads import limit_threads
 from latent_controller.value import FallRiskLearner
 from latent_controller.world_model import GROUPS, MuscleActivation, WorldModel
@@ -133,6 +134,8 @@ class Trainer:
         self.controller.bf16 = self.world_model.bf16 = bool(cfg["bf16"])
         self.opt_wm = torch.optim.RAdam(self.world_model.parameters(), lr=float(wm["lr"]))
         self.opt_policy = self._policy_optimizer()
+        tau = float(cfg["policy"]["average_tau"])
+        self.average = WeightAverage(self.controller, tau) if tau > 0 else None  # what probes judge and runs ship
         self.buffer = ReplayBuffer(int(cfg["buffer"]["capacity"]), self.layout.sim_state_dim,
                                    self.meta["action_dim"], self.layout.goal_dim)
         self.collector = make_collector(cfg, self.controller)  # local vector envs or Ray actors
@@ -433,6 +436,8 @@ class Trainer:
         t2 = time.perf_counter()
         if self.iteration >= int(self.config["policy"]["start_iteration"]):
             metrics.update(self.train_policy())
+            if self.average is not None:
+                self.average.update()
         t3 = time.perf_counter()
         self.iteration += 1
         self.elapsed_s += t3 - t0
@@ -444,6 +449,12 @@ class Trainer:
         return {k: float(metrics.get(k, math.nan)) for k in self.metric_keys()}
 
     # ------------------------------------------------------------------ judged in MuJoCo
+    @property
+    def judged_controller(self) -> LatentController:
+        """The controller probes measure and ``best.pt`` / ``controller.pt`` hold: the weight
+        average with ``policy.average_tau`` > 0, else the online controller."""
+        return self.controller if self.average is None else self.average.judged()
+
     def probe(self) -> dict[str, float]:
         """Stand/walk episodes from reset in MuJoCo and the world model's on-policy error
         (:func:`latent_controller.probe.run_probe`); ``probe.*`` in the config sizes it."""
@@ -454,7 +465,7 @@ class Trainer:
             kwargs = {k: v for k, v in self.config["env"]["kwargs"].items() if not k.startswith("fall_")}
             kwargs["random_initial_heading"] = False
             self._probe_env = gym.make(self.config["env"]["id"], **kwargs)
-        m = run_probe(self._probe_env, self.controller, self.world_model, int(self.config["policy"]["horizon"]),
+        m = run_probe(self._probe_env, self.judged_controller, self.world_model, int(self.config["policy"]["horizon"]),
                       episodes=int(c["episodes"]), seconds=float(c["seconds"]), walk_speed=float(c["walk_speed"]),
                       turn_range=float(c.get("turn_range", 0.0)),
                       stand_drift_weight=float(c.get("stand_drift_weight", 0.0)),
@@ -486,6 +497,7 @@ class Trainer:
             "best_probe_score": self.best_probe_score,
             "value": None if self.value is None else self.value.state_dict(),
             "critic": None if self.critic is None else self.critic.state_dict(),
+            "average": None if self.average is None else self.average.state_dict(),
             "world_model": {k: v.detach().cpu().clone() for k, v in self.world_model.state_dict().items()},
             "opt_world_model": self.opt_wm.state_dict(),
             "opt_policy": self.opt_policy.state_dict(),
@@ -536,6 +548,8 @@ class Trainer:
             self.value.load_state_dict(tr["value"])
         if self.critic is not None and tr.get("critic") is not None:
             self.critic.load_state_dict(tr["critic"])  # else it starts fresh: it is cheap to relearn
+        if self.average is not None:  # a run that had none (or turns it on now) starts it at the online weights
+            self.average.load_state_dict(tr["average"]) if tr.get("average") is not None else self.average.reset()
         rng = tr["rng"]
         self.rng.bit_generator.state = rng["numpy"]
         self.collector.rng.bit_generator.state = rng["collector"]
@@ -562,6 +576,8 @@ class Trainer:
         check_compatible(path, ctrl, self.meta, self.controller.network_config, "start the policy from it")
         self.controller.load_state_dict(data["networks"])
         self.opt_policy = self._policy_optimizer()
+        if self.average is not None:
+            self.average.reset()
         self.forget_best_probe(f"--init-controller {path}")
         self.controller.train()
 

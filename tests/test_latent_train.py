@@ -336,3 +336,60 @@ def test_a_changed_probe_measure_forgets_the_best_probe_score(tmp_path, capsys):
         finally:
             t.close()
     assert "is forgotten" in capsys.readouterr().out
+
+
+def test_weight_average_follows_the_online_controller_by_tau(tmp_path):
+    from latent_controller.weight_average import WeightAverage
+
+    run(tmp_path / "src", "--iterations", "1")
+    online = LatentController.load(tmp_path / "src" / "controller.pt")
+    avg = WeightAverage(online, 0.25)
+    before = {k: v.clone() for k, v in avg.average.state_dict().items()}
+    buffers = {k for k, _ in online.named_buffers()}
+    with torch.no_grad():
+        for p in online.parameters():
+            p.add_(1.0)
+        for b in online.buffers():
+            if b.is_floating_point():
+                b.add_(3.0)
+    avg.update()
+    after = avg.average.state_dict()
+    for k, v in online.state_dict().items():
+        if k in buffers:  # normalisers are copied, not averaged
+            torch.testing.assert_close(after[k], v)
+        else:
+            torch.testing.assert_close(after[k], before[k] + 0.25)
+    assert not any(p.requires_grad for p in avg.average.parameters())
+    avg.reset()
+    for k, v in online.state_dict().items():
+        torch.testing.assert_close(avg.average.state_dict()[k], v)
+    with pytest.raises(ConfigError, match="policy.average_tau"):
+        WeightAverage(online, 1.5)
+    for bad in (-0.1, 1.5, "x", True):
+        with pytest.raises(ConfigError, match="policy.average_tau"):
+            load_config(CFG, {"policy.average_tau": bad})
+
+
+def test_runs_judge_ship_and_resume_the_weight_average(tmp_path):
+    out = tmp_path / "avg"
+    run(out, "--iterations", "2", "--set", "policy.average_tau=0.5")
+    state = torch.load(out / "latest.pt", weights_only=True)
+    online, avg2 = state["networks"], state["training"]["average"]["networks"]
+    shipped = torch.load(out / "controller.pt", weights_only=True)["networks"]
+    buffers = {k for k, _ in LatentController.load(out / "controller.pt").named_buffers()}
+    weights = [k for k in online if k not in buffers]
+    assert any(not torch.equal(online[k], avg2[k]) for k in weights)  # the average lags the online weights
+    for k in online:
+        torch.testing.assert_close(shipped[k], avg2[k])  # controller.pt holds the average
+        if k in buffers:
+            torch.testing.assert_close(avg2[k], online[k])  # with the online normalisers
+    best = torch.load(out / "best.pt", weights_only=True)["networks"]
+    assert any(not torch.equal(best[k], online[k]) for k in weights)  # a probe-best is an average too
+    run(out, "--resume", "--iterations", "3", "--set", "policy.average_tau=0.5")
+    state3 = torch.load(out / "latest.pt", weights_only=True)
+    avg3 = state3["training"]["average"]["networks"]
+    for k in weights:  # continued from the saved average, not restarted at the online weights
+        torch.testing.assert_close(avg3[k], 0.5 * avg2[k] + 0.5 * state3["networks"][k])
+    # off (the default): no average is kept and the files hold the online controller
+    run(tmp_path / "off", "--iterations", "1")
+    assert torch.load(tmp_path / "off" / "latest.pt", weights_only=True)["training"]["average"] is None

@@ -67,6 +67,8 @@ policy:
   logit_penalty:             # weight x mean relu(|logit| - margin)^2 of the decoder's pre-sigmoid outputs: a
     weight: 0.0              # saturated decoder (logits -20, slope 0) passes no gradient to the goal (log §12)
     margin: 4.0              # |logit| 4: excitation 0.018 / 0.982, sigmoid slope 0.018
+  average_tau: 0.0           # > 0: probes, best.pt and controller.pt use a Polyak average of the controller's
+                             # weights (average <- (1 - tau) average + tau online per iteration); 0 = off
   start_iteration: 5         # policy updates begin after this many world-model-only iterations
   kl:
     start: 0.009
