@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import yaml
 
@@ -29,6 +29,28 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
     return data
+
+
+def number_or_value(value: Any) -> Any:
+    """``value``, with a string that reads as a number (YAML 1.1 reads ``1e-4`` as a string) as a float."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
+
+
+def parse_set(items: Sequence[str], flag: str = "--set") -> dict[str, Any]:
+    """``["policy.lr=1e-4", "networks.hidden=64"]`` -> ``{"policy.lr": 1e-4, ...}``: values parsed as
+    YAML, a number with an exponent as a float. A pair without ``=`` is a ``ConfigError`` naming ``flag``."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"{flag} expects KEY=VALUE, got {item!r}")
+        out[key.strip()] = number_or_value(yaml.safe_load(raw))
+    return out
 
 
 def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any], *, where: str = "",

@@ -11,9 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
-from freemusco_envs.config import ConfigError, deep_merge, load_yaml
+from freemusco_envs.config import ConfigError, deep_merge, load_yaml, parse_set  # noqa: F401 (parse_set: the CLIs' --set)
 
 __all__ = ["ConfigError", "load_config", "parse_set", "validate"]
 
@@ -65,24 +64,6 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         cfg = merge(cfg, _unflatten(overrides))
     validate(cfg)
     return cfg
-
-
-def parse_set(items: list[str]) -> dict[str, Any]:
-    """``["policy.lr=1e-4", "networks.hidden=64"]`` -> ``{"policy.lr": 1e-4, ...}`` (YAML values;
-    numbers with exponents are read as floats)."""
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise ConfigError(f"--set expects key=value, got '{item}'")
-        key, raw = item.split("=", 1)
-        value = yaml.safe_load(raw)
-        if isinstance(value, str):
-            try:
-                value = float(value)
-            except ValueError:
-                pass
-        out[key.strip()] = value
-    return out
 
 
 def check_average_tau(value: Any) -> float:

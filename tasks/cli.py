@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import gymnasium as gym
-import yaml
 
+from freemusco_envs.config import ConfigError, parse_set
 from freemusco_envs.registration import env_id as make_env_id
 from latent_controller.file_checks import cli_main
 from tasks.controllers import CHECKPOINT_DIR_ENV, resolve_controller
@@ -27,17 +27,6 @@ from tasks.training import train
 def report(metrics: Mapping[str, Any]) -> str:
     lines = [f"{k:>28}: {v:.3f}" if isinstance(v, float) else f"{k:>28}: {v}" for k, v in metrics.items()]
     return "\n".join(lines)
-
-
-def parse_set(items: Sequence[str]) -> dict[str, Any]:
-    """``KEY=VALUE`` pairs (values parsed as YAML) -> dict."""
-    out: dict[str, Any] = {}
-    for it in items:
-        key, sep, value = it.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set expects KEY=VALUE, got {it!r}")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def build_parser(task: str) -> argparse.ArgumentParser:
@@ -90,7 +79,11 @@ def main(task: str, argv: Sequence[str] | None = None) -> dict[str, Any]:
     if eid not in gym.registry:
         raise SystemExit(f"unknown env id {eid} (characters: see configs/characters)")
     out = Path(args.out or f"runs/{task}-{args.character}")
-    env_kwargs = parse_set(args.set)
+    try:
+        sets, hp = parse_set(args.set), parse_set(args.hp, "--hp")
+    except ConfigError as e:
+        raise SystemExit(str(e)) from None
+    env_kwargs = dict(sets)
     if args.checkpoint:
         env_kwargs["checkpoint"] = args.checkpoint
     summary: dict[str, Any] = {}
@@ -115,8 +108,8 @@ def main(task: str, argv: Sequence[str] | None = None) -> dict[str, Any]:
         except FileNotFoundError as e:
             raise SystemExit(str(e)) from None
         summary["train"] = train(task, args.character, out=out, timesteps=args.timesteps, seed=args.seed,
-                                 hyperparams=args.hyperparams, hyperparam_overrides=parse_set(args.hp),
-                                 checkpoint=args.checkpoint, env_kwargs=parse_set(args.set), n_envs=args.n_envs,
+                                 hyperparams=args.hyperparams, hyperparam_overrides=hp,
+                                 checkpoint=args.checkpoint, env_kwargs=sets, n_envs=args.n_envs,
                                  eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, save_freq=args.save_freq,
                                  progress=not args.no_progress, tensorboard=not args.no_tensorboard, vec_env=args.vec_env)
         print(f"trained {summary['train']['timesteps']} steps in {summary['train']['wall_s']:.0f} s "

@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from freemusco_envs.config import config_dir
+from freemusco_envs.config import config_dir, number_or_value
 
 
 _ALLOWED_NAMES: dict[str, Any] | None = None
@@ -128,8 +128,7 @@ def prepare_hyperparams(raw: Mapping[str, Any], overrides: Mapping[str, Any] | N
     ``ppo_kwargs`` go to ``PPO(...)``, with ``policy_kwargs`` parsed by :func:`safe_eval` and
     ``lin_<x>`` schedules turned into linear schedules (as rl-zoo3 does).
     """
-    hp = dict(raw)
-    hp.update(overrides or {})
+    hp = {k: number_or_value(v) for k, v in {**raw, **(overrides or {})}.items()}  # "3e-4" in a file is a string to YAML
     setup: dict[str, Any] = {
         "n_envs": int(hp.pop("n_envs", 1)),
         "n_timesteps": int(float(hp.pop("n_timesteps", 1e6))),

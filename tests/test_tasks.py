@@ -223,6 +223,23 @@ def test_safe_eval_whitelist():
     assert ppo["learning_rate"](0.5) == pytest.approx(5e-4)
 
 
+def test_exponent_numbers_are_numbers_in_files_and_on_the_command_line():
+    # YAML 1.1 (PyYAML) reads 1e-4 as a string: in a hyperparameter file and after --hp alike
+    ppo, setup = hyperparams.prepare_hyperparams(yaml.safe_load("learning_rate: 1e-4\ntarget_kl: 5e-2\nn_timesteps: 2e5"))
+    assert ppo["learning_rate"] == pytest.approx(1e-4) and ppo["target_kl"] == pytest.approx(0.05)
+    assert setup["n_timesteps"] == 200_000
+    from freemusco_envs.config import ConfigError, parse_set
+
+    assert parse_set(["learning_rate=1e-4", "policy=MlpPolicy", "n_epochs=5"], "--hp") == \
+        {"learning_rate": pytest.approx(1e-4), "policy": "MlpPolicy", "n_epochs": 5}
+    with pytest.raises(ConfigError, match="--hp expects KEY=VALUE, got 'learning_rate'"):
+        parse_set(["learning_rate"], "--hp")
+    from tasks import navigate
+
+    with pytest.raises(SystemExit, match="--hp expects KEY=VALUE"):
+        navigate.main(["--hp", "oops", "--eval-only"])
+
+
 # ---------------------------------------------------------------------------------- SB3 / CLI / rl-zoo3
 @pytest.fixture(scope="module")
 def trained(ckpt, tmp_path_factory):
