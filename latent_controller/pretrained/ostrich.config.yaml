@@ -4,7 +4,7 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-seed: 0
+seed: 1
 device: cpu
 torch_threads: 1
 bf16: false
@@ -51,6 +51,7 @@ policy:
   logit_penalty:
     weight: 0.01
     margin: 4.0
+  average_tau: 0.01
   start_iteration: 5
   kl:
     start: 0.00025
@@ -121,15 +122,15 @@ probe:
   episodes: 4
   seconds: 10.0
   walk_speed: 2.0
-  turn_range: 0.0
+  turn_range: 1.5
   stand_drift_weight: 0.5
   walk_error_weight: 2.0
 goals:
   speed:
   - 0
-  - 2.2
+  - 2.8
   p_stand: 0.1
-  direction_range: 0.5
+  direction_range: 1.5
   p_independent_facing: 0.2
   energy: null
   p_rest_posture: 0.5
