@@ -4,7 +4,7 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-seed: 0
+seed: 1
 device: cpu
 torch_threads: 1
 bf16: false
@@ -37,7 +37,7 @@ world_model:
   activation: analytic
 policy:
   lr: 0.001
-  horizon: 12
+  horizon: 24
   start_states:
     min_steps_to_terminal: null
     reset_share: 0.25
@@ -51,6 +51,7 @@ policy:
   logit_penalty:
     weight: 0.01
     margin: 4.0
+  average_tau: 0.01
   start_iteration: 5
   kl:
     start: 0.00025
@@ -121,7 +122,7 @@ probe:
   episodes: 4
   seconds: 10.0
   walk_speed: 1.5
-  turn_range: 0.0
+  turn_range: 1.0
   stand_drift_weight: 0.5
   walk_error_weight: 2.0
 goals:
