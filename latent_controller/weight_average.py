@@ -57,7 +57,15 @@ class WeightAverage:
         return avg
 
     def state_dict(self) -> dict[str, Any]:
-        return {"tau": self.tau, "networks": {k: v.detach().cpu().clone() for k, v in self.average.state_dict().items()}}
+        """The averaged parameters only: the normalisers are the online controller's (copied)."""
+        return {"tau": self.tau, "networks": {k: v.detach().cpu().clone() for k, v in self.average.named_parameters()}}
 
+    @torch.no_grad()
     def load_state_dict(self, d: Mapping[str, Any]) -> None:
-        self.average.load_state_dict(d["networks"])  # the config's tau wins (change it on resume)
+        params = dict(self.average.named_parameters())
+        if set(d["networks"]) - set(params) - {k for k, _ in self.average.named_buffers()}:
+            raise KeyError(f"average: unknown keys {sorted(set(d['networks']) - set(params))[:3]}")
+        for k, v in d["networks"].items():
+            if k in params:  # older states also saved the buffers: they are copied from the online controller
+                params[k].copy_(v)
+        self._copy_buffers()  # the config's tau wins (change it on resume)

@@ -379,10 +379,12 @@ def test_runs_judge_ship_and_resume_the_weight_average(tmp_path):
     buffers = {k for k, _ in LatentController.load(out / "controller.pt").named_buffers()}
     weights = [k for k in online if k not in buffers]
     assert any(not torch.equal(online[k], avg2[k]) for k in weights)  # the average lags the online weights
+    assert set(avg2) == set(weights)  # the saved average holds parameters only (normalisers are copied)
     for k in online:
-        torch.testing.assert_close(shipped[k], avg2[k])  # controller.pt holds the average
         if k in buffers:
-            torch.testing.assert_close(avg2[k], online[k])  # with the online normalisers
+            torch.testing.assert_close(shipped[k], online[k])  # controller.pt: the online normalisers
+        else:
+            torch.testing.assert_close(shipped[k], avg2[k])  # and the averaged weights
     best = torch.load(out / "best.pt", weights_only=True)["networks"]
     assert any(not torch.equal(best[k], online[k]) for k in weights)  # a probe-best is an average too
     run(out, "--resume", "--iterations", "3", "--set", "policy.average_tau=0.5")
