@@ -6,12 +6,18 @@ network weights in float16 (``--no-half`` keeps float32; normalisation statistic
 float32) and records its provenance: iterations, environment steps, training wall-clock, the
 run's config and the commands given with ``--command`` (repeatable, in order). Loading casts
 the weights back to float32 (``LatentController.load``).
+
+A shipped file re-exported (``python -m latent_controller.export latent_controller/pretrained
+DST --checkpoint ostrich.pt --max-goal-turn 1.5 --command ...``: a new run-time setting, no
+training) keeps its provenance; the commands given are appended to the ones it records.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+import torch
 
 from latent_controller.controller import LatentController, atomic_save, check_max_goal_turn
 from latent_controller.file_checks import BadFileError, cli_main
@@ -29,6 +35,7 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
     if not training:  # best.pt records where in the run it was taken
         training = {k: data.pop(k) for k in ("iteration", "env_steps", "elapsed_s") if k in data}
     probe = data.pop("probe", None)
+    shipped = data.pop("provenance", None)
     if max_goal_turn is not None:
         data["max_goal_turn"] = check_max_goal_turn(max_goal_turn)
     if half:
@@ -37,6 +44,13 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
             k: (v.half() if v.is_floating_point() and not k.startswith(norm_keys) and not k.endswith(("mean", "var", "std", "count")) else v)
             for k, v in data["networks"].items()
         }
+    if shipped:  # a shipped file again: what trained it stays on record
+        provenance = {**shipped, "commands": list(shipped.get("commands", [])) + list(commands or [])}
+        if any(v.dtype == torch.float16 for v in data["networks"].values()):
+            provenance["weights_dtype"] = "float16"  # --no-half cannot restore what float16 dropped
+        data["provenance"] = provenance
+        atomic_save(data, dst)
+        return provenance
     provenance = {
         "iterations": int(training.get("iteration", 0)),
         "env_steps": int(training.get("env_steps", 0)),
@@ -56,7 +70,7 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m latent_controller.export", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run_dir", help="training output folder (holds latest.pt)")
+    p.add_argument("run_dir", help="training output folder (holds latest.pt), or the folder of a shipped file to re-export")
     p.add_argument("dst", help="shipped checkpoint, e.g. latent_controller/pretrained/chimanoid.pt")
     p.add_argument("--no-half", action="store_true", help="keep float32 weights")
     p.add_argument("--checkpoint", default="latest.pt", help="which checkpoint of the run: latest.pt (default) or best.pt")

@@ -38,6 +38,23 @@ def test_export_half_and_provenance(tmp_path):
     assert e.value.code == 2 and not (tmp_path / "cli_bad.pt").exists()
 
 
+def test_reexport_shipped_keeps_provenance(tmp_path):
+    out = tmp_path / "run"
+    run(out, "--iterations", "1")
+    ship = tmp_path / "pretrained"
+    first = export(out, ship / "c.pt", commands=["train A"], max_goal_turn=1.0)
+    again = export(ship, ship / "c.pt", checkpoint="c.pt", commands=["bound 1.5"], max_goal_turn=1.5)
+    assert again["iterations"] == first["iterations"] and again["env_steps"] == first["env_steps"]
+    assert again["commands"] == ["train A", "bound 1.5"] and again["weights_dtype"] == "float16"
+    before, after = torch.load(out / "latest.pt", weights_only=True), torch.load(ship / "c.pt", weights_only=True)
+    assert after["provenance"] == again and after["max_goal_turn"] == 1.5
+    full, small = LatentController.load(out / "latest.pt"), LatentController.load(ship / "c.pt")
+    small.set_max_goal_turn(0.0)  # compare the weights alone
+    obs = np.random.default_rng(1).normal(size=(4, full.state_dim + full.goal_dim)).astype(np.float32)
+    np.testing.assert_allclose(small.act(obs), full.act(obs), atol=5e-3)  # the same weights, not halved twice
+    assert before["networks"].keys() == after["networks"].keys()
+
+
 def test_export_missing_run(tmp_path):
     with pytest.raises(FileNotFoundError, match="latest.pt"):
         export(tmp_path, tmp_path / "x.pt")
