@@ -170,7 +170,32 @@ def test_turn_time_and_cli_help(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--help"])
     assert e.value.code == 0
-    assert "--character" in capsys.readouterr().out
+    help_text = capsys.readouterr().out
+    assert "--character" in help_text and "--max-goal-turn" in help_text
+
+
+def test_cli_max_goal_turn_is_run_and_recorded(tmp_path, capsys):
+    """``--max-goal-turn`` runs the controller with that bound and metrics.json records it; a bad
+    value is a usage error naming the flag, before anything is written."""
+    import json
+
+    from latent_controller.evaluate import main
+
+    out = tmp_path / "eval"
+    assert main(["--character", "humanoid", "--out", str(out), "--quick", "--sections", "direction",
+                 "--no-progress", "--max-goal-turn", "0.7"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["max_goal_turn"] == 0.7 and "goal-turn bound: 0.7 rad" in (out / "metrics.md").read_text()
+    assert main(["--character", "humanoid", "--out", str(tmp_path / "own"), "--quick", "--sections", "direction",
+                 "--no-progress"]) == 0
+    from latent_controller import load_pretrained
+
+    own = json.loads((tmp_path / "own" / "metrics.json").read_text())["max_goal_turn"]
+    assert own == load_pretrained("humanoid").max_goal_turn  # default: the shipped bound
+    with pytest.raises(SystemExit) as e:
+        main(["--character", "humanoid", "--out", str(tmp_path / "bad"), "--max-goal-turn", "-1"])
+    assert e.value.code == 2 and "--max-goal-turn" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()
 
 
 def test_step_lengths_empty_window():

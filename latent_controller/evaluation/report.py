@@ -39,7 +39,8 @@ def _fmt(v, nd: int = 3) -> str:
 
 
 def markdown_report(m: dict) -> str:
-    L = [f"# Evaluation: {m['character']}", "", f"checkpoint: `{m['checkpoint']}`  ", f"seed: {m['seed']}, quick: {m['quick']}", ""]
+    L = [f"# Evaluation: {m['character']}", "", f"checkpoint: `{m['checkpoint']}`  ", f"seed: {m['seed']}, quick: {m['quick']}"
+         + (f", goal-turn bound: {m['max_goal_turn']:g} rad" if m.get("max_goal_turn") is not None else ""), ""]
     L += ["## Targets", "", "| target | value | threshold | pass |", "|---|---|---|---|"]
     for k, t in m["targets"].items():
         p = "n/a" if t["pass"] is None else ("PASS" if t["pass"] else "FAIL")

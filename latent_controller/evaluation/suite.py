@@ -31,10 +31,11 @@ from latent_controller.evaluation.video import record_video
 def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: EvalConfig | None = None,
              env=None, decode: Decode | None = None, state_dim: int | None = None, latent_dim: int | None = None,
              checkpoint: str | None = None, seed: int = 0, video: bool = False, quick: bool = False,
-             sections: Sequence[str] = SECTIONS, progress: bool = True) -> dict:
+             sections: Sequence[str] = SECTIONS, progress: bool = True, max_goal_turn: float | None = None) -> dict:
     """Run the selected sections, write metrics.json, metrics.md and plots to ``out_dir``, and
     return the metrics. The latent-space section runs only with ``decode``, ``state_dim`` and
-    ``latent_dim``."""
+    ``latent_dim``. ``max_goal_turn`` (rad) is the policy's goal-turn bound, recorded in the metrics
+    (the policy applies it; None: not a bounded controller)."""
     from tqdm import tqdm
 
     cfg = config or (EvalConfig.quick() if quick else EvalConfig())
@@ -57,6 +58,7 @@ def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: Eva
     }
     total = sum(todo[s] for s in sections) + (1 if video else 0)
     m: dict[str, Any] = {"character": character, "checkpoint": checkpoint, "seed": seed, "quick": quick,
+                         "max_goal_turn": None if max_goal_turn is None else float(max_goal_turn),
                          "config": asdict(cfg) | {"speeds": list(speeds)}}
     plots: list[str] = []
     title = character
