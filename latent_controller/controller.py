@@ -36,6 +36,7 @@ spec or layout with a ``ValueError`` that names the mismatch.
 
 from __future__ import annotations
 
+import argparse
 import copy
 import os
 from pathlib import Path
@@ -517,6 +518,14 @@ def check_max_goal_turn(value: Any) -> float:
     if not np.isfinite(m) or m < 0:
         raise ValueError(f"max_goal_turn must be a finite number of radians >= 0, got {value!r}")
     return m
+
+
+def max_goal_turn_arg(text: str) -> float:
+    """``argparse`` type of the CLIs' ``--max-goal-turn``: a bad value is a usage error (exit 2)."""
+    try:
+        return check_max_goal_turn(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def draw_latent_noise(rng: np.random.Generator, noise: float, batch: int, dim: int) -> np.ndarray | None:

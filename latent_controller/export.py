@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from latent_controller.controller import LatentController, atomic_save, check_max_goal_turn
+from latent_controller.controller import LatentController, atomic_save, check_max_goal_turn, max_goal_turn_arg
 from latent_controller.file_checks import BadFileError, cli_main
 
 
@@ -44,23 +44,22 @@ def export(run_dir: str | Path, dst: str | Path, half: bool = True, commands: li
             k: (v.half() if v.is_floating_point() and not k.startswith(norm_keys) and not k.endswith(("mean", "var", "std", "count")) else v)
             for k, v in data["networks"].items()
         }
+    # the tensors say it: a shipped file's float16 weights stay float16 under --no-half
+    dtype = "float16" if any(v.dtype == torch.float16 for v in data["networks"].values()) else "float32"
     if shipped:  # a shipped file again: what trained it stays on record
-        provenance = {**shipped, "commands": list(shipped.get("commands", [])) + list(commands or [])}
-        if any(v.dtype == torch.float16 for v in data["networks"].values()):
-            provenance["weights_dtype"] = "float16"  # --no-half cannot restore what float16 dropped
-        data["provenance"] = provenance
-        atomic_save(data, dst)
-        return provenance
-    provenance = {
-        "iterations": int(training.get("iteration", 0)),
-        "env_steps": int(training.get("env_steps", 0)),
-        "train_wall_clock_s": float(training.get("elapsed_s", 0.0)),
-        "commands": list(commands or []),
-        "weights_dtype": "float16" if half else "float32",
-        "source": checkpoint,
-    }
-    if probe:
-        provenance["probe"] = probe
+        provenance = {**shipped, "commands": list(shipped.get("commands", [])) + list(commands or []),
+                      "weights_dtype": dtype}
+    else:
+        provenance = {
+            "iterations": int(training.get("iteration", 0)),
+            "env_steps": int(training.get("env_steps", 0)),
+            "train_wall_clock_s": float(training.get("elapsed_s", 0.0)),
+            "commands": list(commands or []),
+            "weights_dtype": dtype,
+            "source": checkpoint,
+        }
+        if probe:
+            provenance["probe"] = probe
     data["provenance"] = provenance
     atomic_save(data, dst)
     return provenance
@@ -74,16 +73,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("dst", help="shipped checkpoint, e.g. latent_controller/pretrained/chimanoid.pt")
     p.add_argument("--no-half", action="store_true", help="keep float32 weights")
     p.add_argument("--checkpoint", default="latest.pt", help="which checkpoint of the run: latest.pt (default) or best.pt")
-    p.add_argument("--max-goal-turn", type=float, default=None,
+    p.add_argument("--max-goal-turn", type=max_goal_turn_arg, default=None,
                    help="rad: bound the goal turn the shipped controller is shown (LatentController.set_max_goal_turn; "
                         "default: the run's, i.e. off)")
     p.add_argument("--command", action="append", default=[], help="a training command to record (repeatable)")
     args = p.parse_args(argv)
-    if args.max_goal_turn is not None:
-        try:
-            check_max_goal_turn(args.max_goal_turn)
-        except ValueError as e:
-            p.error(f"--max-goal-turn: {e}")
     prov = export(args.run_dir, args.dst, half=not args.no_half, commands=args.command, checkpoint=args.checkpoint,
                   max_goal_turn=args.max_goal_turn)
     size = Path(args.dst).stat().st_size / 1e6

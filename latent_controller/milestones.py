@@ -40,7 +40,7 @@ import numpy as np
 import freemusco_envs  # noqa: F401
 from freemusco_envs.registration import env_id
 from latent_controller import load_controller
-from latent_controller.controller import LatentController, check_max_goal_turn
+from latent_controller.controller import LatentController, max_goal_turn_arg
 from latent_controller.file_checks import cli_main
 from latent_controller.probe import run_episode
 
@@ -185,7 +185,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--latent-noise", type=float, default=None,
                    help="run-time latent: 0 = the mean latent, > 0 = sampled with this std, seeded per episode "
                         "(default: the checkpoint's latent_noise, i.e. the latent it was trained with)")
-    p.add_argument("--max-goal-turn", type=float, default=None,
+    p.add_argument("--max-goal-turn", type=max_goal_turn_arg, default=None,
                    help="rad: bound the goal turn the encoder is shown (0 = goals as they are; default: the checkpoint's)")
     p.add_argument("--tasks", default=None, metavar="NAME[,NAME...]",
                    help="measure only these tasks (M1 / M2 / Energy are reported only when all of theirs are): stand, walk_V, "
@@ -197,11 +197,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.latent_noise is not None and not (math.isfinite(args.latent_noise) and args.latent_noise >= 0):
         p.error(f"--latent-noise must be a finite number >= 0, got {args.latent_noise}")
-    if args.max_goal_turn is not None:
-        try:
-            check_max_goal_turn(args.max_goal_turn)
-        except ValueError as e:
-            p.error(f"--max-goal-turn: {e}")
     from latent_controller.threads import limit_threads
 
     # one thread, as evaluate and play run: the controller's numpy fast path, and rows that do not

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Sequence
 
 from latent_controller import load_controller
-from latent_controller.controller import check_max_goal_turn
+from latent_controller.controller import max_goal_turn_arg
 from latent_controller.evaluation.config import SECTIONS
 from latent_controller.evaluation.report import markdown_report
 from latent_controller.evaluation.runner import make_env
@@ -35,15 +35,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="run only these sections")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--max-goal-turn", type=float, default=None,
+    p.add_argument("--max-goal-turn", type=max_goal_turn_arg, default=None,
                    help="rad: the goal-turn bound the controller runs with (default: the one it was shipped with; "
                         "0: goals shown as they are), as in latent_controller.milestones")
     args = p.parse_args(argv)
-    if args.max_goal_turn is not None:
-        try:
-            check_max_goal_turn(args.max_goal_turn)
-        except ValueError as e:
-            p.error(f"--max-goal-turn: {e}")
 
     import torch
 
@@ -56,10 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FileNotFoundError as e:
         print(f"error: cannot load a controller for '{args.character}': {e}", file=sys.stderr)
         return 2
-    if args.max_goal_turn is not None:
-        if not hasattr(ctrl, "set_max_goal_turn"):
-            p.error("--max-goal-turn needs a LatentController checkpoint")
-        ctrl.set_max_goal_turn(args.max_goal_turn)
+    ctrl.set_max_goal_turn(args.max_goal_turn)  # None: the one it was shipped with
     env = make_env(args.character)
     if hasattr(ctrl, "check_env"):
         ctrl.check_env(env)
@@ -67,7 +59,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.character, ctrl.act, args.out, env=env, decode=getattr(ctrl, "decode", None),
         state_dim=getattr(ctrl, "state_dim", None), latent_dim=getattr(ctrl, "latent_dim", None),
         checkpoint=ckpt, seed=args.seed, video=args.video, quick=args.quick, sections=args.sections,
-        progress=not args.no_progress, max_goal_turn=getattr(ctrl, "max_goal_turn", None),
+        progress=not args.no_progress, max_goal_turn=ctrl.max_goal_turn,
     )
     env.close()
     print(markdown_report(m).split("\n## Speed")[0])
