@@ -12,7 +12,8 @@
 * **switch**: stand for 3 s, then 1.2 m/s for 7 s; **stop**: 1.2 m/s for 5 s, then stand for 5 s
   (M2: >= 9/10 survive each);
 * **energy**: walk 1.3 m/s straight ahead for 10 s at the lowest and at the highest energy goal of
-  the env's range, the same seed for both; a pair counts when both walks stay up within 0.2 m/s.
+  the env's range (``--energy-goals LO HI``: of another band inside it, e.g. the one a run was
+  trained on), the same seed for both; a pair counts when both walks stay up within 0.2 m/s.
   Its net cost of transport (J/kg/m, basal removed) is measured over the steps after the settle.
   (Energy: >= 9/10 pairs count and in >= 9/10 the walk at the lowest goal costs less per metre;
   the mean costs are reported beside it.)
@@ -38,6 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import freemusco_envs  # noqa: F401
+from freemusco_envs.config import load_env_config
 from freemusco_envs.registration import env_id
 from latent_controller import load_controller
 from latent_controller.controller import LatentController, max_goal_turn_arg
@@ -98,11 +100,13 @@ def check_tasks(tasks: Sequence[str] | None, character: str = "humanoid") -> lis
 
 
 def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, seed: int = 20_000,
-            tasks: Sequence[str] | None = None) -> dict[str, Any]:
+            tasks: Sequence[str] | None = None, energy_goals: tuple[float, float] | None = None) -> dict[str, Any]:
     """The milestone measures for one controller (see the module docstring): every task, or the
-    ``tasks`` named; M1 / M2 / Energy are None unless all of their tasks were measured."""
+    ``tasks`` named; M1 / M2 / Energy are None unless all of their tasks were measured.
+    ``energy_goals``: the energy row's (lowest, highest) goal in W/kg (None: the env's range)."""
     all_tasks = tasks_for(ctrl.character)
     names = check_tasks(tasks, ctrl.character)
+    goals = check_energy_goals(energy_goals, load_env_config(ctrl.character)["goal_ranges"]["energy"])
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
@@ -111,7 +115,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     try:
         for name in names:
             if name == ENERGY_TASK:
-                out[name] = _energy_row(env, ctrl, episodes, seed, steps)
+                out[name] = _energy_row(env, ctrl, episodes, seed, steps, goals)
                 continue
             start_speed, speed, switch_s, anywhere = all_tasks[name]
             switch = None if switch_s is None else (int(round(switch_s[0] / env.unwrapped.dt)), switch_s[1])
@@ -141,9 +145,23 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     return out
 
 
-def _energy_row(env: gym.Env, ctrl: LatentController, episodes: int, seed: int, steps: int) -> dict[str, Any]:
+def check_energy_goals(goals: Sequence[float] | None, valid: Sequence[float]) -> tuple[float, float]:
+    """The energy row's (lowest, highest) goal: ``goals`` if given, else the env's range ``valid``; a
+    pair that is not ordered or leaves the env's range is a ``ValueError`` naming it."""
+    vlo, vhi = (float(x) for x in valid)
+    if goals is None:
+        return vlo, vhi
+    lo, hi = (float(x) for x in goals)
+    if not (vlo <= lo < hi <= vhi):
+        raise ValueError(f"energy goals {lo:g} {hi:g}: need lowest < highest, both within the env's range "
+                         f"[{vlo:g}, {vhi:g}] W/kg")
+    return lo, hi
+
+
+def _energy_row(env: gym.Env, ctrl: LatentController, episodes: int, seed: int, steps: int,
+                goals: tuple[float, float]) -> dict[str, Any]:
     """The energy task: per seed, a walk at the lowest and one at the highest energy goal."""
-    lo, hi = (float(x) for x in env.unwrapped.goal_ranges["energy"])
+    lo, hi = goals
     row: dict[str, Any] = {"speed": ENERGY_SPEED, "energy_goals": [lo, hi]}
     cots: dict[str, list[float]] = {}
     for label, energy in (("low", lo), ("high", hi)):
@@ -190,6 +208,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--tasks", default=None, metavar="NAME[,NAME...]",
                    help="measure only these tasks (M1 / M2 / Energy are reported only when all of theirs are): stand, walk_V, "
                         "any_V, switch, stop, energy; V = 0.5, 1.0, 1.5 (ostrich: 0.7, 1.4, 2.0)")
+    p.add_argument("--energy-goals", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                   help="W/kg: the energy row's lowest and highest goal (default: the env's range, 0 and 30)")
     p.add_argument("--json", default=None, help="also write the results here")
     args = p.parse_args(argv)
     asked = None if args.tasks is None else [t.strip() for t in args.tasks.split(",") if t.strip()]
@@ -209,7 +229,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         p.error(f"--tasks: {e}")
     ctrl.set_latent_noise(args.latent_noise)
     ctrl.set_max_goal_turn(args.max_goal_turn)
-    res = measure(ctrl, args.episodes, args.seconds, args.seed, tasks)
+    try:
+        check_energy_goals(args.energy_goals, load_env_config(ctrl.character)["goal_ranges"]["energy"])
+    except ValueError as e:
+        p.error(f"--energy-goals: {e}")
+    res = measure(ctrl, args.episodes, args.seconds, args.seed, tasks, args.energy_goals)
     print(f"latent: {'mean' if ctrl.latent_noise == 0 else f'sampled, std {ctrl.latent_noise:g}'}; goal turn shown: "
           f"{f'at most {ctrl.max_goal_turn:g} rad' if 0 < ctrl.max_goal_turn < math.pi else 'as asked'}")
     for name in tasks:

@@ -345,6 +345,14 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     cheaper_at.update(low=2.0, high=1.0)
     assert milestones.measure(Ctrl(), episodes=2, tasks=["energy"])["Energy"] is False
     cheaper_at.update(low=1.0, high=2.0)
+    # another band inside the env's range (the one a run was trained on): its ends are the goals asked
+    n = len(goals)
+    band = milestones.measure(Ctrl(), episodes=2, tasks=["energy"], energy_goals=(10.0, 25.0))["energy"]
+    assert band["energy_goals"] == [10.0, 25.0] and sorted(g["energy"] for g, _ in goals[n:]) == [10.0, 10.0, 25.0, 25.0]
+    del goals[n:]
+    for bad in ((25.0, 10.0), (10.0, 10.0), (-1.0, 10.0), (10.0, 31.0)):
+        with pytest.raises(ValueError, match="energy goals .* within the env's range \\[0, 30\\]"):
+            milestones.measure(Ctrl(), episodes=2, tasks=["energy"], energy_goals=bad)
     # cheaper on average but in only half the pairs (a coin toss) is not a pass
     monkeypatch.setattr(milestones, "run_episode", lambda env, ctrl, goal, seed, steps, switch=None: Episode(
         9.99, True, 0.1, [], None, 1.3, 0.1, 2.0, 8.0, (1.0 if seed % 2 else 5.5) if goal["energy"] else 3.0))
@@ -400,6 +408,9 @@ def test_milestones_cli_measures_the_tasks_named(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         milestones.main(["--character", "humanoid", "--tasks", "walk_2.0"])
     assert e.value.code == 2 and "--tasks: unknown task 'walk_2.0'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        milestones.main(["--character", "humanoid", "--tasks", "energy", "--energy-goals", "20", "40"])
+    assert e.value.code == 2 and "--energy-goals: energy goals 20 40" in capsys.readouterr().err
 
 
 def test_probe_curriculum_widens_on_passing_probes_and_says_why(trainer):
