@@ -15,6 +15,7 @@ from typing import Any, Mapping
 import numpy as np
 
 GOAL_KEYS = ("speed", "direction", "facing", "energy", "pose")
+ENERGY_INDEX = 4  # position of energy / energy_scale in the goal vector and the goal features
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from freemusco_envs.goals import ENERGY_INDEX
 from freemusco_envs.observation import StateLayout
 from latent_controller.file_checks import BadFileError, about_file, read_torch_file
 from latent_controller.threads import blas_threads
@@ -345,6 +346,20 @@ class LatentController(nn.Module):
         a1, a2 = (self.decoder(s, normalize_latent(mu + self.posterior(s, gi), self.latent_eps)).float()
                   for gi in (g, g[perm]))
         return float((a1 - a2).abs().mean() / a1.abs().mean().clamp_min(1e-8))
+
+    @torch.no_grad()
+    def energy_goal_effect(self, state_f: torch.Tensor, goal_f: torch.Tensor, low: float, high: float) -> float:
+        """How much the energy goal alone moves the decoder at states ``state_f``: the goals
+        ``goal_f`` with their energy feature (scaled units) set to ``low`` and to ``high``, mean
+        |a(s, high) - a(s, low)| of the mean latents over mean |a(s, low)|, in :meth:`goal_effect`'s
+        units. Near 0 the controller walks the same whatever energy it is asked."""
+        lo, hi = goal_f.clone(), goal_f.clone()
+        lo[..., ENERGY_INDEX], hi[..., ENERGY_INDEX] = low, high
+        s, g_lo = self.normalize_inputs(state_f, lo)
+        _, g_hi = self.normalize_inputs(state_f, hi)
+        mu = self.prior(s)
+        a1, a2 = (self.decoder(s, normalize_latent(mu + self.posterior(s, g), self.latent_eps)).float() for g in (g_lo, g_hi))
+        return float((a2 - a1).abs().mean() / a1.abs().mean().clamp_min(1e-8))
 
     @torch.no_grad()
     def explore(self, state_f: torch.Tensor, goal_f: torch.Tensor, use_prior: torch.Tensor) -> torch.Tensor:

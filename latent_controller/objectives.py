@@ -16,6 +16,7 @@ from typing import Mapping
 import torch
 from torch.nn import functional as F
 
+from freemusco_envs.goals import ENERGY_INDEX
 from freemusco_envs.observation import StateLayout
 from latent_controller import state_features as sf
 
@@ -130,7 +131,7 @@ def locomotion_objective(
         "height": (F.relu(target_height - pos[..., 0, 2]), torch.zeros_like(pos[..., 0, 2])),
         "up": (root_rot[..., :, 2], torch.tensor([0.0, 0.0, 1.0], dtype=s.dtype, device=s.device).expand_as(root_rot[..., :, 2])),
         "pose": (sf.posture(s, layout), g[..., 5:]),
-        "energy": (traj.energy, g[..., 4]),
+        "energy": (traj.energy, g[..., ENERGY_INDEX]),
     }
     terms: dict[str, torch.Tensor] = {}
     total = s.new_zeros(()) if reduce else s.new_zeros(s.shape[1])

@@ -388,7 +388,8 @@ class Trainer:
     @torch.no_grad()
     def latent_diagnostics(self, start: torch.Tensor, goal: torch.Tensor, traj: Trajectory, seed: int) -> dict[str, float]:
         """What reaches the excitations, on a policy batch: the prior's and the posterior offset's
-        norms, the latent and goal effects (seeded by ``seed``) and the rollout's saturated share.
+        norms, the latent and goal effects (seeded by ``seed``), the energy goal's effect (the policy
+        goals' lowest against their highest energy) and the rollout's saturated share.
         The features are computed once for all of them."""
         ctrl = self.controller
         state_f, goal_f = sf.state_features(start, self.layout), sf.goal_features(start, goal, self.layout)
@@ -397,6 +398,7 @@ class Trainer:
                 "offset_norm": float(ctrl.posterior(sn, gn).norm(dim=-1).mean()),
                 "latent_effect": ctrl.latent_effect(state_f, torch.Generator().manual_seed(seed)),
                 "goal_effect": ctrl.goal_effect(state_f, goal_f, torch.Generator().manual_seed(seed)),
+                "energy_goal_effect": ctrl.energy_goal_effect(state_f, goal_f, *(e / self.energy_scale for e in self.energy_range)),
                 "saturated": saturated_share(traj.logits)}
 
     # ------------------------------------------------------------------ one iteration
@@ -408,7 +410,7 @@ class Trainer:
                                           "policy_lag", "worker_restarts")]  # the last two: Ray only
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm",
-                                                   "latent_effect", "goal_effect", "saturated")]
+                                                   "latent_effect", "goal_effect", "energy_goal_effect", "saturated")]
         keys += [f"policy/term_{t}" for t in (*TERMS, "action", "logit", "risk_step", "risk_end", "critic_end")]
         keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm", "weight")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]

@@ -209,6 +209,21 @@ def test_goal_effect_is_zero_for_an_encoder_deaf_to_the_goal_and_positive_once_i
     assert c.goal_effect(states, goals[:1].expand_as(goals), torch.Generator().manual_seed(0)) == 0.0
 
 
+def test_energy_goal_effect_hears_only_the_energy_feature():
+    from freemusco_envs.goals import ENERGY_INDEX
+
+    c = _ctrl()
+    states, goals = torch.randn(64, c.state_dim), torch.randn(64, c.goal_dim)
+    with torch.no_grad():
+        torch.nn.init.normal_(c.posterior.net[-1].weight, std=0.3)
+    heard = c.energy_goal_effect(states, goals, 0.0, 3.0)
+    assert heard > 0.001 and c.energy_goal_effect(states, goals, 1.0, 1.0) == 0.0
+    # an encoder deaf to the energy input (its first layer's column zeroed) does the same at any energy goal
+    with torch.no_grad():
+        c.posterior.net[0].weight[:, c.state_dim + ENERGY_INDEX].zero_()
+    assert c.energy_goal_effect(states, goals, 0.0, 3.0) < 1e-6 < c.goal_effect(states, goals, torch.Generator().manual_seed(0))
+
+
 def test_policy_step_logits_are_the_actions_before_the_sigmoid():
     c = _ctrl()
     s, g = torch.randn(8, c.state_dim), torch.randn(8, c.goal_dim)
