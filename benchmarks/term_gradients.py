@@ -6,8 +6,10 @@ does (start states, goals, a sampled-latent rollout through the world model) and
 each weighted term of the loss alone: vel, dir, height, up, pose, energy, the excitation cost, the
 logit penalty, KL, the fall-risk value (step and end) and the critic when enabled. Prints the
 batch's saturated share, goal and latent effects and posterior offset, then per term its weighted
-value, the norm of its gradient on the controller's parameters, and the cosine of that gradient
-with the velocity term's and with the total's. ``--goals forward`` asks every rollout for
+value, the norm of its gradient on the controller's parameters, the cosine of that gradient
+with the velocity term's and with the total's, and the norm of its gradient on the posterior's
+energy-goal input column (the first layer's weights from the energy feature: what makes the encoder
+hear the energy goal). ``--goals forward`` asks every rollout for
 ``--speed`` m/s along the start heading (the walk probe's goal) instead of the run's goal mix.
 
 Run: ``python benchmarks/term_gradients.py --checkpoint checkpoints/in_progress/humanoid.pt
@@ -36,6 +38,7 @@ from latent_controller.config import load_config  # noqa: E402
 from latent_controller.controller import LatentController  # noqa: E402
 from latent_controller.objectives import TERMS, kl_weight, locomotion_objective, logit_penalty  # noqa: E402
 from latent_controller.trainer import Trainer  # noqa: E402
+from freemusco_envs.goals import ENERGY_INDEX  # noqa: E402
 
 
 def weighted_terms(trainer: Trainer, goals: str, speed: float) -> dict[str, torch.Tensor]:
@@ -106,6 +109,14 @@ def main() -> None:
         for net in [trainer.world_model] + ([trainer.value.value] if trainer.value is not None else []):
             net.requires_grad_(False)
         terms = weighted_terms(trainer, args.goals, args.speed)
+        # where the posterior's energy-input column sits in the flattened gradient
+        first = trainer.controller.posterior.net[0].weight
+        offset = 0
+        for q in params:
+            if q is first:
+                break
+            offset += q.numel()
+        col = offset + torch.arange(first.shape[0]) * first.shape[1] + trainer.controller.state_dim + ENERGY_INDEX
         grads = {}
         for name, v in terms.items():
             g = torch.autograd.grad(v, params, retain_graph=True, allow_unused=True)
@@ -114,13 +125,13 @@ def main() -> None:
         ref = grads.get("vel", total)
         print(f"iteration {trainer.iteration}, batch {args.batch}, goals {args.goals}"
               + (f" {args.speed} m/s" if args.goals == "forward" else ""))
-        print(f"{'term':<11}{'weighted':>10}{'|grad|':>10}{'cos vel':>9}{'cos total':>11}")
+        print(f"{'term':<11}{'weighted':>10}{'|grad|':>10}{'cos vel':>9}{'cos total':>11}{'|grad| energy col':>19}")
         cos = torch.nn.functional.cosine_similarity
         for name, g in grads.items():
             print(f"{name:<11}{float(terms[name].detach()):>10.4f}{float(g.norm()):>10.4f}"
-                  f"{float(cos(g, ref, dim=0)):>9.3f}{float(cos(g, total, dim=0)):>11.3f}")
+                  f"{float(cos(g, ref, dim=0)):>9.3f}{float(cos(g, total, dim=0)):>11.3f}{float(g[col].norm()):>19.3e}")
         print(f"{'total':<11}{float(sum(terms.values()).detach()):>10.4f}{float(total.norm()):>10.4f}"
-              f"{float(cos(total, ref, dim=0)):>9.3f}{1.0:>11.3f}")
+              f"{float(cos(total, ref, dim=0)):>9.3f}{1.0:>11.3f}{float(total[col].norm()):>19.3e}")
     finally:
         trainer.close()
 
