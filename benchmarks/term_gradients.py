@@ -44,14 +44,12 @@ from freemusco_envs.goals import ENERGY_INDEX  # noqa: E402
 def weighted_terms(trainer: Trainer, goals: str, speed: float) -> dict[str, torch.Tensor]:
     """The weighted loss terms of one policy batch, each still attached to the graph."""
     c = trainer.config["policy"]
-    start = torch.from_numpy(trainer.sample_start_states(int(c["batch"]))).float()
-    start = sf.recenter(start, trainer.layout)
-    goal = trainer.sample_goals(start)
+    start, goal, noise = trainer.policy_batch(int(c["batch"]))
     if goals == "forward":
         yaw = sf.heading(sf.split(start, trainer.layout)[1][:, 0])
         goal[:, 0], goal[:, 1] = speed * torch.cos(yaw), speed * torch.sin(yaw)
         goal[:, 2], goal[:, 3] = torch.cos(yaw), torch.sin(yaw)
-    traj, kl = trainer.policy_rollout(start, goal, bool(c["sample_latent"]))
+    traj, kl = trainer.policy_rollout(start, goal, bool(c["sample_latent"]), noise)
     weights = trainer.current_weights()
     _, terms = locomotion_objective(traj, goal, weights, trainer.forms, float(c["gamma"]),
                                     layout=trainer.layout, target_height=trainer.target_height)

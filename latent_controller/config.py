@@ -103,6 +103,11 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise ConfigError(f"collection.ray_address must be null, 'auto' or 'host:port', got {col['ray_address']!r}")
     if not isinstance(col["overlap"], bool):
         raise ConfigError(f"collection.overlap must be true or false, got {col['overlap']!r}")
+    pairs = cfg["goals"]["energy_pairs"]
+    if not isinstance(pairs, bool):
+        raise ConfigError(f"goals.energy_pairs must be true or false, got {pairs!r}")
+    if pairs and isinstance(cfg["policy"]["batch"], int) and cfg["policy"]["batch"] % 2:
+        raise ConfigError(f"goals.energy_pairs needs an even policy.batch, got {cfg['policy']['batch']}")
     positive = ["world_model.rollout", "world_model.batch", "policy.horizon", "policy.batch",
                 "collection.steps_per_iteration", "collection.num_envs", "collection.num_workers", "buffer.capacity"]
     for key in positive:

@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 import freemusco_envs  # noqa: F401  (registers the env ids)
+from freemusco_envs.goals import ENERGY_INDEX
 from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector_factory import make_collector
@@ -302,15 +303,41 @@ class Trainer:
         head = np.stack([speed * np.cos(direction), speed * np.sin(direction), np.cos(facing), np.sin(facing), energy], -1)
         return torch.from_numpy(np.concatenate([head, posture], -1)).to(self.device, torch.float32)
 
-    def policy_rollout(self, start: torch.Tensor, goal: torch.Tensor, sample: bool) -> tuple[Trajectory, torch.Tensor]:
-        """Differentiable rollout of the posterior+decoder through the world model."""
+    def policy_batch(self, batch: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """One policy batch: recentred start states (B, S), their goals (B, G) and the rollout's latent
+        noise (T, B, latent_dim), or None to let each step draw its own. With ``goals.energy_pairs``
+        the second half repeats the first with each energy goal mirrored about the middle of the
+        range and the same noise, so that a pair differs in its energy goal alone."""
+        sample = bool(self.config["policy"]["sample_latent"])
+        if not self.config["goals"].get("energy_pairs", False):
+            start = sf.recenter(torch.from_numpy(self.sample_start_states(batch)).to(self.device, torch.float32), self.layout)
+            return start, self.sample_goals(start), None
+        if batch % 2:
+            raise ValueError(f"goals.energy_pairs needs an even policy.batch, got {batch}")
+        half = sf.recenter(torch.from_numpy(self.sample_start_states(batch // 2)).to(self.device, torch.float32), self.layout)
+        goal = self.sample_goals(half)
+        mirrored = goal.clone()
+        lo, hi = (e / self.energy_scale for e in self.energy_range)
+        mirrored[:, ENERGY_INDEX] = lo + hi - goal[:, ENERGY_INDEX]
+        noise = None
+        if sample:
+            T, L, sigma = int(self.config["policy"]["horizon"]), self.controller.latent_dim, self.controller.sigma
+            eps = sigma * torch.randn(T, batch // 2, L, device=self.device)
+            noise = torch.cat([eps, eps], 1)
+        return torch.cat([half, half]), torch.cat([goal, mirrored]), noise
+
+    def policy_rollout(self, start: torch.Tensor, goal: torch.Tensor, sample: bool,
+                       noise: torch.Tensor | None = None) -> tuple[Trajectory, torch.Tensor]:
+        """Differentiable rollout of the posterior+decoder through the world model; ``noise``
+        (T, B, latent_dim), if given, is each step's latent noise."""
         T = int(self.config["policy"]["horizon"])
         clip = self.config["policy"]["state_grad_clip"]
         s = start
         states, energies, actions, logits, kls = [], [], [], [], []
-        for _ in range(T):
+        for t in range(T):
             a, kl, x = self.controller.policy_step(sf.state_features(s, self.layout),
-                                                   sf.goal_features(s, goal, self.layout), sample=sample, logits=True)
+                                                   sf.goal_features(s, goal, self.layout), sample=sample,
+                                                   noise=None if noise is None else noise[t], logits=True)
             s, e = self.world_model(s, a)
             states.append(s)  # the step's own terms see the state unclipped ...
             energies.append(e)
@@ -354,10 +381,8 @@ class Trainer:
             net.requires_grad_(False)
         try:
             for _ in range(n):
-                start = torch.from_numpy(self.sample_start_states(B)).to(self.device, torch.float32)
-                start = sf.recenter(start, self.layout)
-                goal = self.sample_goals(start)
-                traj, kl = self.policy_rollout(start, goal, bool(c["sample_latent"]))
+                start, goal, noise = self.policy_batch(B)
+                traj, kl = self.policy_rollout(start, goal, bool(c["sample_latent"]), noise)
                 obj, terms = locomotion_objective(traj, goal, weights, self.forms, float(c["gamma"]),
                                                   layout=self.layout, target_height=self.target_height)
                 loss = obj + klw * kl.mean()

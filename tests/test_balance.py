@@ -148,6 +148,33 @@ def test_policy_batches_mix_reset_states_and_feasible_buffer_states(trainer):
     assert sum(s.tobytes() in resets for s in starts) >= n_reset
 
 
+def test_energy_pairs_differ_in_their_energy_goal_alone(trainer):
+    from freemusco_envs.goals import ENERGY_INDEX
+
+    goals_cfg = trainer.config["goals"]
+    start, goal, noise = trainer.policy_batch(8)
+    assert start.shape[0] == goal.shape[0] == 8 and noise is None  # off by default: each step draws its own
+    goals_cfg["energy_pairs"] = True
+    try:
+        start, goal, noise = trainer.policy_batch(8)
+        lo, hi = (e / trainer.energy_scale for e in trainer.energy_range)
+        assert torch.equal(start[:4], start[4:]) and torch.equal(noise[:, :4], noise[:, 4:])
+        assert noise.shape == (int(trainer.config["policy"]["horizon"]), 8, trainer.controller.latent_dim)
+        rest = [i for i in range(goal.shape[1]) if i != ENERGY_INDEX]
+        assert torch.equal(goal[:4, rest], goal[4:, rest])
+        torch.testing.assert_close(goal[:4, ENERGY_INDEX] + goal[4:, ENERGY_INDEX], torch.full((4,), lo + hi))
+        assert (goal[:4, ENERGY_INDEX] != goal[4:, ENERGY_INDEX]).all()
+        # the rollout uses the noise given: the pair's twins with the same energy goal act alike
+        same = goal.clone()
+        same[4:] = same[:4]
+        traj, _ = trainer.policy_rollout(start, same, True, noise)
+        torch.testing.assert_close(traj.action[:, :4], traj.action[:, 4:])
+        with pytest.raises(ValueError, match="even policy.batch, got 7"):
+            trainer.policy_batch(7)
+    finally:
+        goals_cfg["energy_pairs"] = False
+
+
 def test_curriculum_widens_speed_only_while_it_stays_up(trainer):
     cur = trainer.curriculum
     cur.update(speed_max=0.5, energy_factor=0.0, falls_ema=math.nan)

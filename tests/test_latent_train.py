@@ -151,6 +151,10 @@ def test_config_errors():
         load_config(CFG, {"policy.lrr": 1.0})
     with pytest.raises(ConfigError, match="form"):
         load_config(CFG, {"objective.terms.vel.form": "mean"})
+    with pytest.raises(ConfigError, match="goals.energy_pairs must be true or false, got 'yes'"):
+        load_config(CFG, {"goals.energy_pairs": "yes"})
+    with pytest.raises(ConfigError, match="even policy.batch, got 63"):
+        load_config(CFG, {"goals.energy_pairs": True, "policy.batch": 63})
     cfg = load_config(str(ROOT / "configs/latent/paper.yaml"))
     assert cfg["networks"]["hidden"] == 512 and cfg["policy"]["lr"] == pytest.approx(1e-5)
     for name in ("humanoid", "chimanoid", "ostrich"):

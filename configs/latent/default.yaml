@@ -150,6 +150,9 @@ goals:                       # goals of the policy rollouts (relative to each st
   direction_range: 3.14159   # travel direction = start heading + U(-r, r)
   p_independent_facing: 0.2  # facing = U(-pi, pi) from the heading instead of the direction
   energy: null               # [lo, hi] W/kg; null = the env's goal_ranges.energy
+  energy_pairs: false        # true: every policy start state and goal twice, energies mirrored about the
+                             # range's middle (e and lo + hi - e), the same latent noise: within a pair the
+                             # other terms' gradients on the encoder's energy input cancel (training log 22a)
   p_rest_posture: 0.5        # posture = rest posture, else a recorded goal posture
 
 collection:
