@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -26,6 +27,7 @@ import freemusco_envs  # noqa: F401
 from freemusco_envs.goals import ENERGY_INDEX
 from freemusco_envs.registration import env_id
 from latent_controller import load_controller
+from latent_controller.milestones import check_energy_goals
 from latent_controller.networks import normalize_latent
 from latent_controller.threads import limit_threads
 
@@ -49,8 +51,12 @@ def main() -> None:
     ctrl, _ = load_controller(args.character, args.checkpoint)
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
+    ctrl.set_latent_noise(None, seed=args.seed)  # the run-time latent's noise, reproducible
     u = env.unwrapped
-    lo, hi = args.energy_goals or u.goal_ranges["energy"]
+    try:
+        lo, hi = check_energy_goals(args.energy_goals, u.goal_ranges["energy"])
+    except ValueError as e:
+        p.error(f"--energy-goals: {e}")
     obs, _ = env.reset(seed=args.seed, options={"goal": {"speed": args.speed, "energy": args.energy}})
     kept, settle = [], int(round(2.0 / u.dt))
     for t in range(int(round(args.seconds / u.dt))):
@@ -70,7 +76,7 @@ def main() -> None:
         s, gn = ctrl.normalize_inputs(state_f, g)
         return normalize_latent(ctrl.prior(s) + ctrl.posterior(s, gn), ctrl.latent_eps)
 
-    def variant(change) -> torch.Tensor:
+    def variant(change: Callable[[torch.Tensor], object]) -> torch.Tensor:
         g = goal_f.clone()
         change(g)
         return g
@@ -89,6 +95,8 @@ def main() -> None:
             s = ctrl.normalize_inputs(state_f)[0]
             ea, eb = ctrl.decoder(s, za).float(), ctrl.decoder(s, zb).float()
             effect = float((eb - ea).abs().mean() / ea.abs().mean().clamp_min(1e-8))
+            if a is e_lo:  # the controller's own measure (the same formula)
+                assert math.isclose(effect, ctrl.energy_goal_effect(state_f, goal_f, lo / scale, hi / scale), rel_tol=1e-4)
             print(f"  {name:32s} excitation effect {effect:7.4f}   latent angle {float(angle):6.2f} deg   "
                   f"mean excitation {float(ea.mean()):.4f} -> {float(eb.mean()):.4f}")
 

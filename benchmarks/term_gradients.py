@@ -109,6 +109,8 @@ def main() -> None:
         terms = weighted_terms(trainer, args.goals, args.speed)
         # where the posterior's energy-input column sits in the flattened gradient
         first = trainer.controller.posterior.net[0].weight
+        if not any(q is first for q in params):
+            raise SystemExit("the posterior's first layer is frozen: no energy column to measure")
         offset = 0
         for q in params:
             if q is first:

@@ -106,8 +106,6 @@ def validate(cfg: Mapping[str, Any]) -> None:
     pairs = cfg["goals"]["energy_pairs"]
     if not isinstance(pairs, bool):
         raise ConfigError(f"goals.energy_pairs must be true or false, got {pairs!r}")
-    if pairs and isinstance(cfg["policy"]["batch"], int) and cfg["policy"]["batch"] % 2:
-        raise ConfigError(f"goals.energy_pairs needs an even policy.batch, got {cfg['policy']['batch']}")
     positive = ["world_model.rollout", "world_model.batch", "policy.horizon", "policy.batch",
                 "collection.steps_per_iteration", "collection.num_envs", "collection.num_workers", "buffer.capacity"]
     for key in positive:
@@ -116,6 +114,8 @@ def validate(cfg: Mapping[str, Any]) -> None:
             node = node[p]
         if not isinstance(node, int) or node < 1:
             raise ConfigError(f"{key} must be a positive integer, got {node!r}")
+    if pairs and cfg["policy"]["batch"] % 2:
+        raise ConfigError(f"goals.energy_pairs needs an even policy.batch, got {cfg['policy']['batch']}")
     for key in ("world_model.lr", "policy.lr"):
         a, b = key.split(".")
         if not isinstance(cfg[a][b], (int, float)):

@@ -315,7 +315,7 @@ class LatentController(nn.Module):
             dmu = self.posterior(s, g)
             z = mu + dmu
             if noise is not None:
-                z = z + noise
+                z = z + noise.to(z.dtype)
             elif sample:
                 z = z + self.sigma * torch.randn_like(z)
             x = self.decoder.logits(s, normalize_latent(z, self.latent_eps))

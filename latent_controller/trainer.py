@@ -307,9 +307,12 @@ class Trainer:
         """One policy batch: recentred start states (B, S), their goals (B, G) and the rollout's latent
         noise (T, B, latent_dim), or None to let each step draw its own. With ``goals.energy_pairs``
         the second half repeats the first with each energy goal mirrored about the middle of the
-        range and the same noise, so that a pair differs in its energy goal alone."""
+        range and the same noise, so that a pair differs in its energy goal alone. The twins'
+        normalised energy inputs are opposite (the other terms' gradients on the encoder's energy
+        input cancel) when that middle is the goal normaliser's mean, i.e. with ``goals.energy``
+        null: collection draws the env's range too."""
         sample = bool(self.config["policy"]["sample_latent"])
-        if not self.config["goals"].get("energy_pairs", False):
+        if not self.config["goals"]["energy_pairs"]:
             start = sf.recenter(torch.from_numpy(self.sample_start_states(batch)).to(self.device, torch.float32), self.layout)
             return start, self.sample_goals(start), None
         if batch % 2:
@@ -413,8 +416,8 @@ class Trainer:
     @torch.no_grad()
     def latent_diagnostics(self, start: torch.Tensor, goal: torch.Tensor, traj: Trajectory, seed: int) -> dict[str, float]:
         """What reaches the excitations, on a policy batch: the prior's and the posterior offset's
-        norms, the latent and goal effects (seeded by ``seed``), the energy goal's effect (the policy
-        goals' lowest against their highest energy) and the rollout's saturated share.
+        norms, the latent and goal effects (seeded by ``seed``), the energy goal's effect (the lowest
+        against the highest of the policy goals' energy range) and the rollout's saturated share.
         The features are computed once for all of them."""
         ctrl = self.controller
         state_f, goal_f = sf.state_features(start, self.layout), sf.goal_features(start, goal, self.layout)

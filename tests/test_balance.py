@@ -151,9 +151,20 @@ def test_policy_batches_mix_reset_states_and_feasible_buffer_states(trainer):
 def test_energy_pairs_differ_in_their_energy_goal_alone(trainer):
     from freemusco_envs.goals import ENERGY_INDEX
 
+    import copy
+
+    from latent_controller import state_features as sf
+
     goals_cfg = trainer.config["goals"]
+    rng = copy.deepcopy(trainer.rng)
+    # off (the default): the draws of before, start states then goals; each step draws its own noise
     start, goal, noise = trainer.policy_batch(8)
-    assert start.shape[0] == goal.shape[0] == 8 and noise is None  # off by default: each step draws its own
+    assert noise is None
+    trainer.rng = copy.deepcopy(rng)
+    old = torch.from_numpy(trainer.sample_start_states(8)).float()
+    old = sf.recenter(old, trainer.layout)
+    torch.testing.assert_close(start, old)
+    torch.testing.assert_close(goal, trainer.sample_goals(old))
     goals_cfg["energy_pairs"] = True
     try:
         start, goal, noise = trainer.policy_batch(8)
@@ -173,6 +184,7 @@ def test_energy_pairs_differ_in_their_energy_goal_alone(trainer):
             trainer.policy_batch(7)
     finally:
         goals_cfg["energy_pairs"] = False
+        trainer.rng = rng  # the fixture's later tests draw as they did
 
 
 def test_curriculum_widens_speed_only_while_it_stays_up(trainer):

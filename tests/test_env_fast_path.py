@@ -11,6 +11,8 @@ import math
 import gymnasium as gym
 import mujoco
 import numpy as np
+
+from freemusco_envs.goals import ENERGY_INDEX
 import pytest
 
 import freemusco_envs  # noqa: F401  (registers the ids)
@@ -149,7 +151,7 @@ def _reference_terms(u, sim, energy, goal):
         "height": max(0.0, u.target_height - sim[2]),
         "up": np.abs(r0[:, 2] - (0.0, 0.0, 1.0)).sum(),
         "pose": np.abs(posture(sim, u.layout) - goal[5:]).sum(),
-        "energy": abs(energy / u.energy_scale - goal[4]),
+        "energy": abs(energy / u.energy_scale - goal[ENERGY_INDEX]),
     }
     return {f"reward_{k}": -u.reward_weights[k] * float(v) for k, v in raw.items()}
 

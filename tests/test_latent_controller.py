@@ -210,14 +210,16 @@ def test_goal_effect_is_zero_for_an_encoder_deaf_to_the_goal_and_positive_once_i
 
 
 def test_energy_goal_effect_hears_only_the_energy_feature():
-    from freemusco_envs.goals import ENERGY_INDEX
+    from freemusco_envs.goals import ENERGY_INDEX, Goal, goal_vector
+
+    # the index is the goal vector's energy slot (and the goal features pass it through)
+    assert goal_vector(Goal(speed=1.0, energy=7.5), 10.0, np.zeros(3))[ENERGY_INDEX] == pytest.approx(0.75)
 
     c = _ctrl()
     states, goals = torch.randn(64, c.state_dim), torch.randn(64, c.goal_dim)
     with torch.no_grad():
         torch.nn.init.normal_(c.posterior.net[-1].weight, std=0.3)
-    heard = c.energy_goal_effect(states, goals, 0.0, 3.0)
-    assert heard > 0.001 and c.energy_goal_effect(states, goals, 1.0, 1.0) == 0.0
+    assert c.energy_goal_effect(states, goals, 0.0, 3.0) > 0.001
     # an encoder deaf to the energy input (its first layer's column zeroed) does the same at any energy goal
     with torch.no_grad():
         c.posterior.net[0].weight[:, c.state_dim + ENERGY_INDEX].zero_()

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from freemusco_envs.goals import ENERGY_INDEX
+
 from freemusco_envs.observation import StateLayout
 from latent_controller import objectives as ob
 from latent_controller.synthetic import random_sim_states
@@ -58,7 +60,7 @@ def test_locomotion_objective_terms():
     goal = torch.zeros(B, layout.goal_dim)
     goal[:, 0] = 2.0  # vx goal
     goal[:, 2] = 1.0  # facing +x
-    goal[:, 4] = 0.1  # energy goal
+    goal[:, ENERGY_INDEX] = 0.1  # energy goal
     goal[:, 5:] = torch.tensor([1.0, 0, 0, 1, 0, 0] * (layout.n_bodies - 1))  # identity posture
     weights = {t: 1.0 for t in ob.TERMS}
     forms = {"vel": "averaged", "dir": "step", "height": "step", "up": "averaged", "pose": "averaged", "energy": "step"}

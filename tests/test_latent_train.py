@@ -139,6 +139,7 @@ def test_logit_penalty_enters_the_policy_loss_and_is_logged(tmp_path):
         finally:
             t.close()
         assert 0.0 <= m["policy/saturated"] <= 1.0 and np.isfinite(m["policy/goal_effect"])
+        assert m["policy/energy_goal_effect"] >= 0.0
         assert np.isnan(m["policy/term_logit"]) if weight == 0 else m["policy/term_logit"] >= 0.0
     with pytest.raises(ConfigError, match="policy.logit_penalty.weight"):
         load_config(CFG, {"policy.logit_penalty.weight": -0.1})

@@ -152,7 +152,8 @@ goals:                       # goals of the policy rollouts (relative to each st
   energy: null               # [lo, hi] W/kg; null = the env's goal_ranges.energy
   energy_pairs: false        # true: every policy start state and goal twice, energies mirrored about the
                              # range's middle (e and lo + hi - e), the same latent noise: within a pair the
-                             # other terms' gradients on the encoder's energy input cancel (training log 22a)
+                             # other terms' gradients on the encoder's energy input cancel (training log 22b;
+                             # exactly with energy null, the normaliser's mean then being the middle)
   p_rest_posture: 0.5        # posture = rest posture, else a recorded goal posture
 
 collection:
