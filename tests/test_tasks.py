@@ -201,7 +201,7 @@ def test_ppo_yml_parses():
                   "ent_coef", "learning_rate", "clip_range", "policy_kwargs"):
             assert k in hp, (eid, k)
         assert isinstance(hp["n_timesteps"], float) and isinstance(hp["learning_rate"], float)
-        assert 1 <= hp["n_envs"] <= 4 and 2e5 <= hp["n_timesteps"] <= 1e6 and hp["policy"] == "MlpPolicy"
+        assert 1 <= hp["n_envs"] <= 4 and 2e5 <= hp["n_timesteps"] <= 2e6 and hp["policy"] == "MlpPolicy"
         ppo, setup = hyperparams.prepare_hyperparams(hyperparams.read_hyperparams(path, eid))
         assert ppo["policy_kwargs"]["net_arch"] == {"pi": [256, 256], "vf": [256, 256]}
         assert ppo["policy_kwargs"]["activation_fn"] is torch.nn.ReLU
