@@ -18,4 +18,4 @@ hyperparams:
     256], vf=[256, 256]))
   vf_coef: 0.5
 seed: 0
-timesteps: 1000000
+timesteps: 2000000
