@@ -6,8 +6,8 @@
 Walks ``--speed`` m/s straight ahead for ``--seconds`` (MuJoCo, the controller's run-time latent),
 keeps the states after a 2 s settle and, on those states with the goal they were walked under,
 prints how much each goal change alone moves the decoder's excitations (mean |a' - a| over mean
-|a|, :meth:`LatentController.goal_effect`'s units) and the posterior's mean latent (the angle
-between the two unit latents): the energy goal at its lowest against its highest (default: the
+|a|) and the posterior's mean latent (the angle between the two unit latents), as
+:meth:`LatentController.goal_change` measures them: the energy goal at its lowest against its highest (default: the
 env's range), the speed 20 % lower, the facing 0.5 rad to the left. An energy effect near 0 beside a
 speed effect well above it is an encoder deaf to the energy goal: no training objective can then
 make the metabolic rate follow that goal at run time.
@@ -24,11 +24,10 @@ import numpy as np
 import torch
 
 import freemusco_envs  # noqa: F401
-from freemusco_envs.goals import ENERGY_INDEX
 from freemusco_envs.registration import env_id
 from latent_controller import load_controller
+from latent_controller.controller import with_energy
 from latent_controller.milestones import check_energy_goals
-from latent_controller.networks import normalize_latent
 from latent_controller.threads import limit_threads
 
 
@@ -72,33 +71,21 @@ def main() -> None:
     sd, scale = ctrl.state_dim, u.energy_scale
     state_f, goal_f = x[:, :sd], x[:, sd:]
 
-    def latent(g: torch.Tensor) -> torch.Tensor:
-        s, gn = ctrl.normalize_inputs(state_f, g)
-        return normalize_latent(ctrl.prior(s) + ctrl.posterior(s, gn), ctrl.latent_eps)
-
     def variant(change: Callable[[torch.Tensor], object]) -> torch.Tensor:
         g = goal_f.clone()
         change(g)
         return g
 
-    e_lo, e_hi = variant(lambda g: g[:, ENERGY_INDEX].fill_(lo / scale)), variant(lambda g: g[:, ENERGY_INDEX].fill_(hi / scale))
     slow = variant(lambda g: g[:, 0:2].mul_(0.8))
     turn = math.cos(0.5), math.sin(0.5)  # rotate the facing by +0.5 rad in the heading frame
     left = variant(lambda g: g[:, 2:4].copy_(torch.stack([g[:, 2] * turn[0] - g[:, 3] * turn[1],
                                                           g[:, 2] * turn[1] + g[:, 3] * turn[0]], -1)))
     print(f"{ctrl.character}: {len(kept)} states of a {args.speed:g} m/s walk (energy goal {args.energy:g} W/kg)")
-    with torch.no_grad():
-        for name, a, b in ((f"energy goal {lo:g} -> {hi:g} W/kg", e_lo, e_hi), ("speed -20 %", goal_f, slow),
-                           ("facing +0.5 rad", goal_f, left)):
-            za, zb = latent(a), latent(b)
-            angle = torch.rad2deg(torch.arccos((za * zb).sum(-1).clamp(-1.0, 1.0))).mean()
-            s = ctrl.normalize_inputs(state_f)[0]
-            ea, eb = ctrl.decoder(s, za).float(), ctrl.decoder(s, zb).float()
-            effect = float((eb - ea).abs().mean() / ea.abs().mean().clamp_min(1e-8))
-            if a is e_lo:  # the controller's own measure (the same formula)
-                assert math.isclose(effect, ctrl.energy_goal_effect(state_f, goal_f, lo / scale, hi / scale), rel_tol=1e-4)
-            print(f"  {name:32s} excitation effect {effect:7.4f}   latent angle {float(angle):6.2f} deg   "
-                  f"mean excitation {float(ea.mean()):.4f} -> {float(eb.mean()):.4f}")
+    for name, a, b in ((f"energy goal {lo:g} -> {hi:g} W/kg", with_energy(goal_f, lo / scale), with_energy(goal_f, hi / scale)),
+                       ("speed -20 %", goal_f, slow), ("facing +0.5 rad", goal_f, left)):
+        c = ctrl.goal_change(state_f, a, b)
+        print(f"  {name:32s} excitation effect {c['effect']:7.4f}   latent angle {c['angle_deg']:6.2f} deg   "
+              f"mean excitation {c['excitation_a']:.4f} -> {c['excitation_b']:.4f}")
 
 
 if __name__ == "__main__":

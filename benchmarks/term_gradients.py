@@ -107,20 +107,17 @@ def main() -> None:
         for net in [trainer.world_model] + ([trainer.value.value] if trainer.value is not None else []):
             net.requires_grad_(False)
         terms = weighted_terms(trainer, args.goals, args.speed)
-        # where the posterior's energy-input column sits in the flattened gradient
-        first = trainer.controller.posterior.net[0].weight
-        if not any(q is first for q in params):
+        # the posterior's first layer: its column for the energy input is what makes the encoder hear that goal
+        first = next((i for i, q in enumerate(params) if q is trainer.controller.posterior.net[0].weight), None)
+        if first is None:
             raise SystemExit("the posterior's first layer is frozen: no energy column to measure")
-        offset = 0
-        for q in params:
-            if q is first:
-                break
-            offset += q.numel()
-        col = offset + torch.arange(first.shape[0]) * first.shape[1] + trainer.controller.state_dim + ENERGY_INDEX
-        grads = {}
+        col = trainer.controller.state_dim + ENERGY_INDEX
+        grads, cols = {}, {}
         for name, v in terms.items():
-            g = torch.autograd.grad(v, params, retain_graph=True, allow_unused=True)
-            grads[name] = torch.cat([(x if x is not None else torch.zeros_like(q)).flatten() for x, q in zip(g, params)])
+            g = [x if x is not None else torch.zeros_like(q)
+                 for x, q in zip(torch.autograd.grad(v, params, retain_graph=True, allow_unused=True), params)]
+            grads[name] = torch.cat([x.flatten() for x in g])
+            cols[name] = g[first][:, col]
         total = sum(grads.values())
         ref = grads.get("vel", total)
         print(f"iteration {trainer.iteration}, batch {args.batch}, goals {args.goals}"
@@ -129,9 +126,9 @@ def main() -> None:
         cos = torch.nn.functional.cosine_similarity
         for name, g in grads.items():
             print(f"{name:<11}{float(terms[name].detach()):>10.4f}{float(g.norm()):>10.4f}"
-                  f"{float(cos(g, ref, dim=0)):>9.3f}{float(cos(g, total, dim=0)):>11.3f}{float(g[col].norm()):>19.3e}")
+                  f"{float(cos(g, ref, dim=0)):>9.3f}{float(cos(g, total, dim=0)):>11.3f}{float(cols[name].norm()):>19.3e}")
         print(f"{'total':<11}{float(sum(terms.values()).detach()):>10.4f}{float(total.norm()):>10.4f}"
-              f"{float(cos(total, ref, dim=0)):>9.3f}{1.0:>11.3f}{float(total[col].norm()):>19.3e}")
+              f"{float(cos(total, ref, dim=0)):>9.3f}{1.0:>11.3f}{float(sum(cols.values()).norm()):>19.3e}")
     finally:
         trainer.close()
 

@@ -334,32 +334,33 @@ class LatentController(nn.Module):
         return float((a1 - a2).abs().mean() / a1.abs().mean().clamp_min(1e-8))
 
     @torch.no_grad()
+    def goal_change(self, state_f: torch.Tensor, goal_a: torch.Tensor, goal_b: torch.Tensor) -> dict[str, float]:
+        """What replacing the goal features ``goal_a`` by ``goal_b`` (heading frame, one row per state
+        of ``state_f``) does to the controller's mean latents: ``effect`` = mean |a(s, b) - a(s, a)|
+        of the decoded excitations over mean |a(s, a)|, ``angle_deg`` = the mean angle between the
+        two unit latents, ``excitation_a`` / ``excitation_b`` = the mean excitations."""
+        s = self.state_norm(state_f)
+        mu = self.prior(s)
+        za, zb = (normalize_latent(mu + self.posterior(s, self.goal_norm(g)), self.latent_eps) for g in (goal_a, goal_b))
+        ea, eb = self.decoder(s, za).float(), self.decoder(s, zb).float()
+        angle = torch.rad2deg(torch.arccos((za * zb).sum(-1).clamp(-1.0, 1.0))).mean()
+        return {"effect": float((eb - ea).abs().mean() / ea.abs().mean().clamp_min(1e-8)), "angle_deg": float(angle),
+                "excitation_a": float(ea.mean()), "excitation_b": float(eb.mean())}
+
     def goal_effect(self, state_f: torch.Tensor, goal_f: torch.Tensor, generator: torch.Generator | None = None) -> float:
         """How much the goal moves the decoder at states ``state_f``: the goal features ``goal_f``
         (already in each state's heading frame) are shuffled among the states, and the mean
-        |a(s, g') - a(s, g)| of the mean latents is taken over mean |a(s, g)|. Near 0 the
-        controller does the same whatever it is asked (an encoder deaf to the goal, or a decoder
-        saturated where the posterior's offset cannot reach it)."""
-        s, g = self.normalize_inputs(state_f, goal_f)
-        perm = torch.randperm(g.shape[0], generator=generator).to(g.device)
-        mu = self.prior(s)
-        a1, a2 = (self.decoder(s, normalize_latent(mu + self.posterior(s, gi), self.latent_eps)).float()
-                  for gi in (g, g[perm]))
-        return float((a1 - a2).abs().mean() / a1.abs().mean().clamp_min(1e-8))
+        |a(s, g') - a(s, g)| of the mean latents is taken over mean |a(s, g)| (:meth:`goal_change`).
+        Near 0 the controller does the same whatever it is asked (an encoder deaf to the goal, or a
+        decoder saturated where the posterior's offset cannot reach it)."""
+        perm = torch.randperm(goal_f.shape[0], generator=generator).to(goal_f.device)
+        return self.goal_change(state_f, goal_f, goal_f[perm])["effect"]
 
-    @torch.no_grad()
     def energy_goal_effect(self, state_f: torch.Tensor, goal_f: torch.Tensor, low: float, high: float) -> float:
-        """How much the energy goal alone moves the decoder at states ``state_f``: the goals
-        ``goal_f`` with their energy feature (scaled units) set to ``low`` and to ``high``, mean
-        |a(s, high) - a(s, low)| of the mean latents over mean |a(s, low)|, in :meth:`goal_effect`'s
-        units. Near 0 the controller walks the same whatever energy it is asked."""
-        lo, hi = goal_f.clone(), goal_f.clone()
-        lo[..., ENERGY_INDEX], hi[..., ENERGY_INDEX] = low, high
-        s, g_lo = self.normalize_inputs(state_f, lo)
-        _, g_hi = self.normalize_inputs(state_f, hi)
-        mu = self.prior(s)
-        a1, a2 = (self.decoder(s, normalize_latent(mu + self.posterior(s, g), self.latent_eps)).float() for g in (g_lo, g_hi))
-        return float((a2 - a1).abs().mean() / a1.abs().mean().clamp_min(1e-8))
+        """How much the energy goal alone moves the decoder at states ``state_f``: :meth:`goal_change`'s
+        effect between the goals ``goal_f`` with their energy feature (scaled units) set to ``low`` and
+        to ``high``. Near 0 the controller walks the same whatever energy it is asked."""
+        return self.goal_change(state_f, *(with_energy(goal_f, e) for e in (low, high)))["effect"]
 
     @torch.no_grad()
     def explore(self, state_f: torch.Tensor, goal_f: torch.Tensor, use_prior: torch.Tensor) -> torch.Tensor:
@@ -525,6 +526,14 @@ class LatentController(nn.Module):
                                      "not a training checkpoint")
         ctrl.source = str(path)
         return data, ctrl
+
+
+def with_energy(goal_f: torch.Tensor, energy_scaled: float | torch.Tensor) -> torch.Tensor:
+    """A copy of goal vectors or features with their energy slot set to ``energy_scaled`` (a number,
+    or one per row)."""
+    g = goal_f.clone()
+    g[..., ENERGY_INDEX] = energy_scaled
+    return g
 
 
 def check_max_goal_turn(value: Any) -> float:

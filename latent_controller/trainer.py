@@ -38,7 +38,7 @@ from freemusco_envs.goals import ENERGY_INDEX
 from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector_factory import make_collector
-from latent_controller.controller import LatentController, env_metadata
+from latent_controller.controller import LatentController, env_metadata, with_energy
 from latent_controller.critic import CriticLearner
 from latent_controller.gradients import clip_rows_backward
 from latent_controller.file_checks import BadFileError
@@ -311,23 +311,22 @@ class Trainer:
         normalised energy inputs are opposite (the other terms' gradients on the encoder's energy
         input cancel) when that middle is the goal normaliser's mean, i.e. with ``goals.energy``
         null: collection draws the env's range too."""
-        sample = bool(self.config["policy"]["sample_latent"])
-        if not self.config["goals"]["energy_pairs"]:
-            start = sf.recenter(torch.from_numpy(self.sample_start_states(batch)).to(self.device, torch.float32), self.layout)
-            return start, self.sample_goals(start), None
-        if batch % 2:
+        pairs = self.config["goals"]["energy_pairs"]
+        if pairs and batch % 2:
             raise ValueError(f"goals.energy_pairs needs an even policy.batch, got {batch}")
-        half = sf.recenter(torch.from_numpy(self.sample_start_states(batch // 2)).to(self.device, torch.float32), self.layout)
-        goal = self.sample_goals(half)
-        mirrored = goal.clone()
+        n = batch // 2 if pairs else batch
+        start = sf.recenter(torch.from_numpy(self.sample_start_states(n)).to(self.device, torch.float32), self.layout)
+        goal = self.sample_goals(start)
+        if not pairs:
+            return start, goal, None
         lo, hi = (e / self.energy_scale for e in self.energy_range)
-        mirrored[:, ENERGY_INDEX] = lo + hi - goal[:, ENERGY_INDEX]
+        twin = with_energy(goal, lo + hi - goal[:, ENERGY_INDEX])
         noise = None
-        if sample:
-            T, L, sigma = int(self.config["policy"]["horizon"]), self.controller.latent_dim, self.controller.sigma
-            eps = sigma * torch.randn(T, batch // 2, L, device=self.device)
+        if self.config["policy"]["sample_latent"]:
+            eps = self.controller.sigma * torch.randn(int(self.config["policy"]["horizon"]), n, self.controller.latent_dim,
+                                                      device=self.device)
             noise = torch.cat([eps, eps], 1)
-        return torch.cat([half, half]), torch.cat([goal, mirrored]), noise
+        return torch.cat([start, start]), torch.cat([goal, twin]), noise
 
     def policy_rollout(self, start: torch.Tensor, goal: torch.Tensor, sample: bool,
                        noise: torch.Tensor | None = None) -> tuple[Trajectory, torch.Tensor]:
