@@ -3,6 +3,8 @@
     python -m tasks.curves runs/navigate-humanoid runs/nav-h-offset --labels direction prior_offset --out curves.png
 
 Each run is a ``python -m tasks.navigate|ribbon`` output folder (its ``monitor/`` and ``tb/``).
+Also prints one line per run: success over the last ``--window`` episodes and the spread of PPO's
+approx. KL and clip fraction, the numbers a settings comparison is read by.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import argparse
 from pathlib import Path
 from typing import Sequence
 
-from tasks.plots import plot_learning_curves
+from tasks.plots import plot_learning_curves, run_summary
 
 
 def main(argv: Sequence[str] | None = None) -> Path:
@@ -30,6 +32,12 @@ def main(argv: Sequence[str] | None = None) -> Path:
     if args.window < 1:
         p.error(f"--window must be >= 1, got {args.window}")
     png = plot_learning_curves(dict(zip(labels, args.runs)), args.out, window=args.window)
+    print(f"{'run':>20}  {'steps':>9}  {'episodes':>8}  {'success(last)':>13}  {'KL median':>9}  {'KL p90':>9}  "
+          f"{'KL max':>9}  {'clip median':>11}")
+    for label, run in zip(labels, args.runs):
+        r = run_summary(run, window=args.window)
+        print(f"{label:>20}  {r['steps']:9.0f}  {r['episodes']:8.0f}  {r['success_last']:13.3f}  {r['kl_median']:9.3g}  "
+              f"{r['kl_p90']:9.3g}  {r['kl_max']:9.3g}  {r['clip_median']:11.3f}")
     print(f"learning curves: {png}")
     return png
 

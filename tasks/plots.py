@@ -90,6 +90,24 @@ def read_scalars(run_dir: str | os.PathLike, tags: tuple[str, ...] = ("train/app
     return out
 
 
+def run_summary(run_dir: str | os.PathLike, window: int = 20) -> dict[str, float]:
+    """One line of numbers for a PPO run: env steps, episodes, success over its last ``window``
+    episodes (navigate: share of targets reached; ribbon: lap fraction), and the spread of PPO's
+    approx. KL (median / p90 / max over updates) and clip fraction (median)."""
+    ep = read_monitors(run_dir)
+    if "reached" in ep:
+        success = ep["reached"] / np.maximum(ep["reached"] + ep["failed"], 1)
+    else:
+        success = ep.get("lap_fraction", np.full_like(ep["r"], np.nan))
+    scalars = read_scalars(run_dir)
+    kl = scalars.get("train/approx_kl", (None, np.array([np.nan])))[1]
+    clip = scalars.get("train/clip_fraction", (None, np.array([np.nan])))[1]
+    return {"steps": float(ep["steps"][-1]), "episodes": float(len(ep["r"])),
+            "success_last": float(np.nanmean(success[-window:])), "updates": float(len(kl)),
+            "kl_median": float(np.nanmedian(kl)), "kl_p90": float(np.nanpercentile(kl, 90)),
+            "kl_max": float(np.nanmax(kl)), "clip_median": float(np.nanmedian(clip))}
+
+
 def plot_learning_curves(runs: Mapping[str, str | os.PathLike], path: str | os.PathLike, window: int = 20) -> Path:
     """PNG of PPO runs side by side against env steps: the task's success per episode (navigate:
     share of targets reached; ribbon: lap fraction) and the return, as a moving average over

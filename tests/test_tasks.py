@@ -328,6 +328,11 @@ def test_learning_curves_of_a_training_run(trained, tmp_path, capsys):
     assert len(kl[0]) >= 1 and np.isfinite(kl[1]).all()  # 64 steps / n_steps 32: updates logged as they end
     png = curves.main([str(out), "--labels", "tiny", "--out", str(tmp_path / "c.png")])
     assert png.stat().st_size > 5000
+    printed = capsys.readouterr().out
+    summary = plots.run_summary(out)
+    assert summary["kl_median"] == pytest.approx(float(np.median(kl[1]))) and summary["updates"] == len(kl[1])
+    assert summary["episodes"] == len(ep["r"]) and 0.0 <= summary["success_last"] <= 1.0
+    assert "KL median" in printed and f"{summary['kl_median']:.3g}" in printed
     for argv, what in (([str(tmp_path)], "not a task training folder"), ([str(out), str(out), "--labels", "a", "a"], "distinct")):
         with pytest.raises(SystemExit):
             curves.main(argv + ["--out", str(tmp_path / "x.png")])
