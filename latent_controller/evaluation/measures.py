@@ -19,7 +19,7 @@ from latent_controller.evaluation.config import EvalConfig
 from latent_controller.evaluation.runner import Decode, Policy, Runner, Trace, to_action, wrap_angle
 
 
-def _window_speeds(tr: Trace, seconds: float) -> dict[str, float]:
+def window_speeds(tr: Trace, seconds: float) -> dict[str, float]:
     """Displacement-based and mean instantaneous horizontal root speed over the last ``seconds``."""
     if len(tr) < 2:
         return {"speed_disp": float("nan"), "speed_inst": float("nan"), "travel_dir": float("nan"),
@@ -60,7 +60,7 @@ def measure_speed_tracking(env, policy: Policy, speeds: Sequence[float], cfg: Ev
         tr = r.trace()
         ok = settled and r.run(r.steps(cfg.track_s), tr)
         fell = (not ok) or tr.fell
-        ws = _window_speeds(tr, cfg.track_window_s)
+        ws = window_speeds(tr, cfg.track_window_s)
         err = abs(v - ws["speed_disp"]) if not fell and math.isfinite(ws["speed_disp"]) else float(v)
         rows.append({
             "target": float(v), "achieved": ws["speed_disp"], "achieved_inst": ws["speed_inst"],
@@ -190,7 +190,7 @@ def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, pro
             tr = r.trace()
             ok = settled and r.run(r.steps(cfg.gait_s), tr)
             w = tr.window(cfg.gait_window_s)
-            ws = _window_speeds(tr, cfg.gait_window_s)
+            ws = window_speeds(tr, cfg.gait_window_s)
             rates = tr.arr("energy")[w]
             gross, net = measured_cost_of_transport(rates, tr.dt, ws["distance"])
             g = gait.gait_summary(tr.arr("contacts")[w], tr.names, tr.dt, speed=ws["speed_disp"],
@@ -240,7 +240,7 @@ def _held_angles(r: Runner, goal: dict, qadr: np.ndarray, cfg: EvalConfig, seed:
     w = tr.window(cfg.posture_window_s)
     held = np.asarray(angles)[w] if angles else np.zeros((0, qadr.size))
     return {"fell": not ok, "angles": held.mean(0) if len(held) else np.full(qadr.size, np.nan),
-            "speed": _window_speeds(tr, cfg.posture_window_s)["speed_disp"]}
+            "speed": window_speeds(tr, cfg.posture_window_s)["speed_disp"]}
 
 
 def measure_posture(env, policy: Policy, cfg: EvalConfig, conditions: dict[str, dict[str, float]],
@@ -317,7 +317,7 @@ def measure_latent_space(env, decode: Decode, state_dim: int, latent_dim: int, c
         ok = r.run(r.steps(cfg.latent_hold_s), tr, policy=lambda obs, z=z: decode(obs[:state_dim], z))
         sp = tr.arr("speed")
         mean_speed = float(sp.mean()) if sp.size else 0.0
-        ws = _window_speeds(tr, cfg.latent_hold_s)
+        ws = window_speeds(tr, cfg.latent_hold_s)
         rows.append({"up": bool(ok), "mean_speed": mean_speed, "displacement_speed": ws["speed_disp"],
                      "moves": bool(mean_speed > cfg.latent_move_speed), "time_s": len(tr) * tr.dt})
         if progress is not None:
