@@ -6,13 +6,14 @@
         [--set policy.lr=1e-4 --set networks.hidden=128 ...]
 
 Writes ``OUT/latest.pt`` (controller + training state; atomic) every ``--save-every-minutes`` and
-at the end, ``OUT/controller.pt`` (the controller alone) at the end, ``OUT/best.pt`` (the controller
+at the end, ``OUT/controller.pt`` (the controller alone: the one probes judge, i.e. the weight average
+with ``policy.average_tau`` > 0) at the same times, ``OUT/best.pt`` (the controller
 with the best in-MuJoCo probe score so far; probes run every ``probe.every_minutes``; with
 ``logging.save_best_state`` also ``OUT/best_state.pt``, the training state at that point, for
 ``--resume-from``; the last ``logging.keep_best`` of both also as ``best-ITER.pt`` and
 ``best_state-ITER.pt``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
-``LatentController.load("OUT/latest.pt")`` loads the controller.
+``LatentController.load("OUT/latest.pt")`` loads the online controller; ``OUT/controller.pt`` the judged one.
 """
 
 from __future__ import annotations
@@ -290,6 +291,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                       f"({last['time/total']:.2f}s)", flush=True)
             if time.monotonic() - last_save >= save_every:
                 trainer.save(str(ckpt))
+                # kept current: with a weight average, latest.pt's controller is the online one, not the judged one
+                trainer.judged_controller.save(out / "controller.pt")
                 log.flush()
                 last_save = time.monotonic()
         if target is None and deadline is None and not stop["signal"]:

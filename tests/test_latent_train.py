@@ -400,3 +400,28 @@ def test_runs_judge_ship_and_resume_the_weight_average(tmp_path):
     # off (the default): no average is kept and the files hold the online controller
     run(tmp_path / "off", "--iterations", "1")
     assert torch.load(tmp_path / "off" / "latest.pt", weights_only=True)["training"]["average"] is None
+
+
+def test_controller_pt_holds_the_judged_average_at_every_save(tmp_path, monkeypatch):
+    """With a weight average, ``controller.pt`` is the averaged (judged) controller and is written at
+    each periodic save, not only at the end; ``latest.pt`` loads the online one."""
+    from latent_controller import train as train_cli
+
+    saved = []
+    real = LatentController.save
+
+    def spy(self, path, *a, **k):
+        if Path(path).name == "controller.pt":
+            saved.append(Path(path))
+        return real(self, path, *a, **k)
+
+    monkeypatch.setattr(LatentController, "save", spy)
+    out = tmp_path / "avg"
+    run(out, "--iterations", "3", "--save-every-minutes", "0", "--set", "policy.average_tau=0.5")
+    assert len(saved) >= 4  # one per iteration (save every 0 minutes) and the final one
+    judged, online = LatentController.load(out / "controller.pt"), LatentController.load(out / "latest.pt")
+    obs = np.random.default_rng(0).normal(size=(3, judged.state_dim + judged.goal_dim)).astype(np.float32)
+    for c in (judged, online):
+        c.set_latent_noise(0.0)
+    assert not np.allclose(judged.act(obs), online.act(obs))  # tau 0.5: the average lags the online weights
+    assert train_cli.__doc__ and "the judged one" in train_cli.__doc__
