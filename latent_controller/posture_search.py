@@ -23,7 +23,7 @@ from latent_controller.controller import max_goal_turn_arg
 from latent_controller.file_checks import cli_main
 
 
-def _fmt(x: float) -> str:
+def _fmt(x: float | None) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.2f}"
 
 
@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     p.add_argument("--sigma", type=float, default=0.3, help="initial CMA-ES step, as a share of each bound (default 0.3)")
     p.add_argument("--episodes", type=int, default=2, help="walks per candidate, on the same seeds (default 2)")
     p.add_argument("--check-episodes", type=int, default=4, help="held-out walks of the best and the rest pose (default 4)")
-    p.add_argument("--walk-seconds", type=float, default=8.0, help="walk length after a 1 s stand; CoT over its last half")
+    p.add_argument("--walk-seconds", type=float, default=8.0, help="walk length after the stand; CoT over its last half")
     p.add_argument("--speed-tol", type=float, default=0.2, help="m/s: a candidate whose speed misses by more is invalid")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-goal-turn", type=max_goal_turn_arg, default=None,
@@ -67,7 +67,9 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
         if not (math.isfinite(v) and v > 0):
             p.error(f"--{name.replace('_', '-')} must be a finite number > 0, got {v}")
 
-    from latent_controller.evaluation.cot_search import plot_search, search, search_space
+    from latent_controller.evaluation.cmaes import default_popsize
+    from latent_controller.evaluation.cot_search import SETTLE_S, plot_search, search, search_space
+    from latent_controller.evaluation.report import json_safe
     from latent_controller.evaluation.runner import make_env
     from latent_controller.threads import limit_threads
 
@@ -75,40 +77,47 @@ def main(argv: Sequence[str] | None = None) -> list[dict[str, Any]]:
     ctrl, label = load_controller(args.character, args.checkpoint)
     ctrl.set_max_goal_turn(args.max_goal_turn)
     env = make_env(ctrl.character)
-    ctrl.check_env(env)
-    u = env.unwrapped
     try:
-        space = search_space(u, args.joints, args.span, energy=not args.no_energy)
-    except ValueError as e:
-        p.error(f"--joints / --span: {e}")
-    lo_v, hi_v = u.goal_ranges["speed"]
-    for v in args.speeds:
-        if not (math.isfinite(v) and lo_v < v <= hi_v):
-            p.error(f"--speeds: {v} is outside the character's speed goals ({lo_v:g}, {hi_v:g}] m/s")
-    from tqdm import tqdm
+        ctrl.check_env(env)
+        u = env.unwrapped
+        try:
+            space = search_space(u, args.joints, args.span, energy=not args.no_energy)
+        except ValueError as e:
+            p.error(f"--joints / --span: {e}")
+        lo_v, hi_v = u.goal_ranges["speed"]
+        for v in args.speeds:
+            if not (math.isfinite(v) and lo_v < v <= hi_v):
+                p.error(f"--speeds: {v} is outside the character's speed goals ({lo_v:g}, {hi_v:g}] m/s")
+        out = Path(args.out)
+        try:  # a bad --out fails now, not after the searches
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            p.error(f"--out: {e}")
+        from tqdm import tqdm
 
-    lam = args.popsize or 4 + int(3 * math.log(len(space.names)))  # CMA-ES's default population
-    results = []
-    for v in args.speeds:
-        bar = tqdm(total=args.generations * lam, disable=args.no_progress, desc=f"CoT search at {v:g} m/s", unit="candidate")
-        res = search(env, ctrl.act, v, space, generations=args.generations, popsize=lam, sigma0=args.sigma,
-                     episodes=args.episodes, check_episodes=args.check_episodes, seed=args.seed,
-                     walk_s=args.walk_seconds, window_s=args.walk_seconds / 2, speed_tol=args.speed_tol, progress=bar)
-        bar.close()
-        results.append(res)
-        best, held = res["best"], res["held_out"]
-        print(f"{v:g} m/s ({args.generations} generations of {res['popsize']}, {args.episodes} walks each):")
-        print(_line("rest pose, search seeds", res["rest_search"], args.episodes))
-        if math.isfinite(best["value"]):
+        lam = args.popsize or default_popsize(len(space.names))
+        record: dict[str, Any] = {"controller": label, "max_goal_turn": ctrl.max_goal_turn,
+                                  "latent_noise": ctrl.latent_noise, "settle_s": SETTLE_S, "searches": []}
+        results = record["searches"]
+        for v in args.speeds:
+            bar = tqdm(total=args.generations * lam, disable=args.no_progress, desc=f"CoT search at {v:g} m/s",
+                       unit="candidate")
+            res = search(env, ctrl.act, v, space, generations=args.generations, popsize=lam, sigma0=args.sigma,
+                         episodes=args.episodes, check_episodes=args.check_episodes, seed=args.seed,
+                         walk_s=args.walk_seconds, window_s=args.walk_seconds / 2, speed_tol=args.speed_tol, progress=bar)
+            bar.close()
+            results.append(res)
+            # rewritten after each speed: a search cut off later keeps the ones done
+            (out / "cot_search.json").write_text(json.dumps(json_safe(record), indent=1, allow_nan=False))
+            best, held = res["best"], res["held_out"]
+            print(f"{v:g} m/s ({args.generations} generations of {res['popsize']}, {args.episodes} walks each):")
+            print(_line("rest pose, search seeds", res["rest_search"], args.episodes))
             goal = ", ".join(f"{n} {x:.2f}" for n, x in zip(res["names"], best["values"]))
             print(_line(f"best (generation {best['generation']})", best, args.episodes) + f"\n    goal: {goal}")
-        print(_line("rest pose, held-out seeds", held["rest"], args.check_episodes))
-        print(_line("best, held-out seeds", held["best"], args.check_episodes))
-    env.close()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "cot_search.json").write_text(json.dumps({"controller": label, "max_goal_turn": ctrl.max_goal_turn,
-                                                     "searches": results}, indent=1))
+            print(_line("rest pose, held-out seeds", held["rest"], args.check_episodes))
+            print(_line("best, held-out seeds", held["best"], args.check_episodes))
+    finally:
+        env.close()
     print(f"wrote {out / 'cot_search.json'} and {plot_search(results, out / 'cot_search.png')}")
     return results
 

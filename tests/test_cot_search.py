@@ -58,6 +58,16 @@ def test_search_space_of_the_characters():
         search_space(u, ["elbw"])
     with pytest.raises(ValueError, match="span"):
         search_space(u, span=-1)
+    with pytest.raises(ValueError, match="'knee_r' sets knee_r a second time"):
+        search_space(u, ["knee", "knee_r"])
+    with pytest.raises(ValueError, match="list of joint names"):
+        search_space(u, "knee")
+    from types import SimpleNamespace
+
+    odd = SimpleNamespace(goal_ranges={"pose": {"knee_r": (0.5, 1.0)}, "energy": (0.0, 30.0)}, rest_pose=[0.0])
+    with pytest.raises(ValueError, match=r"'knee': the searched bound \[0.500, 0.200\] rad is empty"):
+        search_space(odd, ["knee"], span=0.2)  # a rest pose outside the goal range by more than the span
+    assert search_space(u, ["knee_r"], energy=False).goal(np.array([0.5]))["energy"] == 0.0
     assert search_space(u, ["elbow"], energy=False).names == ("elbow",)
     env.close()
     ostrich = make_env("ostrich")
@@ -67,12 +77,46 @@ def test_search_space_of_the_characters():
 
 def test_score_ranks_falls_and_speed_misses_behind_every_valid_walk():
     ok = [{"fell": False, "speed": 1.3, "net_cot": 14.0}, {"fell": False, "speed": 1.25, "net_cot": 16.0}]
-    assert score(ok, 1.3, 0.2) == {"value": 15.0, "valid": True, "falls": 0, "speed": 1.275, "net_cot": 15.0}
+    s_ok = score(ok, 1.3, 0.2)
+    assert s_ok["valid"] and s_ok["value"] == pytest.approx(15.0) and s_ok["speed"] == pytest.approx(1.275)
     slow = [{"fell": False, "speed": 0.9, "net_cot": 9.0}] * 2
+    slower = [{"fell": False, "speed": 0.5, "net_cot": 8.0}] * 2
     fell = [ok[0], {"fell": True, "speed": 0.2, "net_cot": float("nan")}]
-    s_slow, s_fell = score(slow, 1.3, 0.2), score(fell, 1.3, 0.2)
-    assert not s_slow["valid"] and not s_fell["valid"] and s_fell["falls"] == 1
-    assert PENALTY <= s_slow["value"] and PENALTY <= s_fell["value"] and 15.0 < min(s_slow["value"], s_fell["value"])
+    both = [{"fell": True, "speed": 0.1, "net_cot": float("nan")}] * 2
+    s = {k: score(v, 1.3, 0.2) for k, v in (("slow", slow), ("slower", slower), ("fell", fell), ("both", both))}
+    assert not any(x["valid"] for x in s.values()) and s["fell"]["falls"] == 1 and s["both"]["falls"] == 2
+    assert s_ok["value"] < PENALTY < s["slow"]["value"] < s["slower"]["value"] < s["fell"]["value"] < s["both"]["value"]
+    assert np.isnan(s["both"]["speed"]) and np.isfinite(s["both"]["value"])  # CMA-ES gets a finite value
+
+
+def test_search_finds_a_known_optimum_and_pulls_back_from_the_bounds(monkeypatch):
+    """``search`` with the walk replaced by a known function of the goal: CMA-ES finds its minimum,
+    also one that lies on the energy goal's lower bound, where the rest pose starts."""
+    from latent_controller.evaluation import cot_search
+
+    env = make_env("humanoid")
+    space = search_space(env.unwrapped)
+    target = space.low + np.array([0.7, 0.3, 0.6, 0.0]) * (space.high - space.low)  # energy at its floor
+    seen = []
+
+    def fake_walk(r, seed, speed, goal, settle_s, walk_s, window_s):
+        seen.append(seed)
+        x = np.array([goal["pose"]["hip_flex_r"], goal["pose"]["knee_r"], goal["pose"]["ankle_r"], goal["energy"]])
+        cost = 10.0 + float(np.sum(((x - target) / (space.high - space.low)) ** 2)) * 10
+        return {"seed": seed, "fell": False, "speed": speed, "net_cot": cost, "rate_wkg": 15.0}
+
+    monkeypatch.setattr(cot_search, "walk_episode", fake_walk)
+    res = cot_search.search(env, lambda obs: None, 1.3, space, generations=40, popsize=8, episodes=2,
+                            check_episodes=3, seed=0)
+    assert res["best"]["value"] < 10.01 and np.allclose(res["best"]["values"], target, atol=0.05 * (space.high - space.low))
+    assert all(lo <= v <= hi for v, lo, hi in zip(res["best"]["values"], space.low, space.high))
+    assert set(res["search_seeds"]) == {0, 1} and not set(res["held_out_seeds"]) & set(res["search_seeds"])
+    assert set(seen) == set(res["search_seeds"]) | set(res["held_out_seeds"]) and len(res["history"]) == 40
+    assert res["held_out"]["best"]["value"] < res["held_out"]["rest"]["value"]
+    for bad, what in (({"window_s": 8.0}, "window_s"), ({"episodes": 0}, "episodes"), ({"sigma0": -1.0}, "sigma0")):
+        with pytest.raises(ValueError, match=what):
+            cot_search.search(env, lambda obs: None, 1.3, space, **bad)
+    env.close()
 
 
 def test_cli_end_to_end_on_the_shipped_humanoid(tmp_path, capsys):
@@ -89,7 +133,9 @@ def test_cli_end_to_end_on_the_shipped_humanoid(tmp_path, capsys):
     assert len(s["history"][0]["candidates"]) == 2 and s["held_out_seeds"][0] != s["search_seeds"][0]
     rest = s["held_out"]["rest"]["episodes"][0]
     assert rest["speed"] > 0.5 and np.isfinite(rest["net_cot"])  # the shipped humanoid walks it
-    assert (out / "cot_search.png").stat().st_size > 5000 and res[0]["best"] == s["best"]
+    assert (out / "cot_search.png").stat().st_size > 5000 and res[0]["best"]["values"] == s["best"]["values"]
+    json.loads((out / "cot_search.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+    assert all(lo <= v <= hi for v, lo, hi in zip(s["best"]["values"], s["low"], s["high"]))
 
 
 @pytest.mark.parametrize("argv, what", [

@@ -8,6 +8,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+
+def default_popsize(n: int) -> int:
+    """CMA-ES's default population for ``n`` variables: ``4 + floor(3 ln n)``."""
+    return 4 + int(3 * math.log(n))
 
 
 class CMAES:
@@ -15,16 +21,18 @@ class CMAES:
 
     ``mean0`` is the start point, ``sigma0`` the initial step size (in the variables' units; scale
     them to a unit box first), ``popsize`` defaults to ``4 + floor(3 ln n)``. ``best_x`` / ``best_f``
-    hold the best point told so far."""
+    hold the best point told so far (``None`` / inf until a finite value is told)."""
 
-    def __init__(self, mean0, sigma0: float, popsize: int | None = None, seed: int | None = None) -> None:
+    def __init__(self, mean0: ArrayLike, sigma0: float, popsize: int | None = None, seed: int | None = None) -> None:
         m = np.asarray(mean0, dtype=float).reshape(-1)
         if m.size < 1 or not np.isfinite(m).all():
             raise ValueError(f"mean0 must be a non-empty finite vector, got {mean0!r}")
         if not (math.isfinite(sigma0) and sigma0 > 0):
             raise ValueError(f"sigma0 must be a finite number > 0, got {sigma0!r}")
         n = m.size
-        lam = int(popsize) if popsize is not None else 4 + int(3 * math.log(n))
+        if popsize is not None and (isinstance(popsize, bool) or not isinstance(popsize, (int, np.integer))):
+            raise ValueError(f"popsize must be an integer >= 2, got {popsize!r}")
+        lam = int(popsize) if popsize is not None else default_popsize(n)
         if lam < 2:
             raise ValueError(f"popsize must be >= 2, got {popsize!r}")
         self.n, self.lam, self.mean, self.sigma = n, lam, m, float(sigma0)
@@ -40,6 +48,7 @@ class CMAES:
         self.chin = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
         self.pc, self.ps = np.zeros(n), np.zeros(n)
         self.C = np.eye(n)
+        self._B, self._D = np.eye(n), np.ones(n)  # the eigen-decomposition of C, refreshed by ask()
         self.rng = np.random.default_rng(seed)
         self.generation = 0
         self.best_x: np.ndarray | None = None
@@ -52,7 +61,7 @@ class CMAES:
         z = self.rng.standard_normal((self.lam, self.n))
         return self.mean + self.sigma * (z * self._D) @ self._B.T
 
-    def tell(self, xs, fs) -> None:
+    def tell(self, xs: ArrayLike, fs: ArrayLike) -> None:
         """Update from the points of :meth:`ask` and their values (lower is better)."""
         xs, fs = np.asarray(xs, dtype=float), np.asarray(fs, dtype=float)
         if xs.shape != (self.lam, self.n) or fs.shape != (self.lam,):
