@@ -39,3 +39,17 @@ def test_readme_error_example(tmp_path):
         load_character(str(path))
     msg = str(err.value)
     assert "hopper.yaml: muscles[1] 'knee_ext_r': path[2].bone 'shnk_r' does not exist" in msg, msg
+
+
+def test_pictures_and_files_the_docs_link_exist():
+    """Every relative link of README.md and docs/*.md (pictures, data, other docs) names a file on main."""
+    root = Path(__file__).resolve().parents[1]
+    missing = []
+    for md in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+        for target in re.findall(r"\]\(([^)\s]+)\)", md.read_text()):
+            if "://" in target or target.startswith("#"):
+                continue
+            path = (md.parent / target.split("#")[0]).resolve()
+            if not path.exists():
+                missing.append(f"{md.relative_to(root)} -> {target}")
+    assert not missing, "links to files that are not there:\n" + "\n".join(missing)
