@@ -90,15 +90,20 @@ def read_scalars(run_dir: str | os.PathLike, tags: tuple[str, ...] = ("train/app
     return out
 
 
+def episode_success(ep: dict[str, np.ndarray]) -> tuple[np.ndarray, str]:
+    """Per episode of :func:`read_monitors`, the task's success and what it is: navigate the share
+    of targets reached, ribbon the lap fraction."""
+    if "reached" in ep:
+        return ep["reached"] / np.maximum(ep["reached"] + ep["failed"], 1), "targets reached (share)"
+    return ep.get("lap_fraction", np.full_like(ep["r"], np.nan)), "lap fraction"
+
+
 def run_summary(run_dir: str | os.PathLike, window: int = 20) -> dict[str, float]:
     """One line of numbers for a PPO run: env steps, episodes, success over its last ``window``
     episodes (navigate: share of targets reached; ribbon: lap fraction), and the spread of PPO's
     approx. KL (median / p90 / max over updates) and clip fraction (median)."""
     ep = read_monitors(run_dir)
-    if "reached" in ep:
-        success = ep["reached"] / np.maximum(ep["reached"] + ep["failed"], 1)
-    else:
-        success = ep.get("lap_fraction", np.full_like(ep["r"], np.nan))
+    success, _ = episode_success(ep)
     scalars = read_scalars(run_dir)
     kl = scalars.get("train/approx_kl", (None, np.array([np.nan])))[1]
     clip = scalars.get("train/clip_fraction", (None, np.array([np.nan])))[1]
@@ -122,10 +127,7 @@ def plot_learning_curves(runs: Mapping[str, str | os.PathLike], path: str | os.P
     fig, axes = plt.subplots(1, 4, figsize=(18, 3.8))
     for label, run in runs.items():
         ep = read_monitors(run)
-        if "reached" in ep:
-            success, what = ep["reached"] / np.maximum(ep["reached"] + ep["failed"], 1), "targets reached (share)"
-        else:
-            success, what = ep.get("lap_fraction", np.full_like(ep["r"], np.nan)), "lap fraction"
+        success, what = episode_success(ep)
         k = np.ones(min(window, len(ep["r"]))) / min(window, len(ep["r"]))
         for ax, y in ((axes[0], success), (axes[1], ep["r"])):
             ax.plot(ep["steps"][len(k) - 1:], np.convolve(y, k, mode="valid"), label=label)

@@ -24,9 +24,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from freemusco_envs.energy import measured_cost_of_transport
 from latent_controller.evaluation.cmaes import CMAES
-from latent_controller.evaluation.measures import window_speeds
+from latent_controller.evaluation.measures import settled_walk
 from latent_controller.evaluation.runner import Policy, Runner, wrap_angle
 
 PENALTY = 1000.0  # added to the value of a candidate that fell or missed the speed
@@ -121,16 +120,10 @@ def search_space(env_u: Any, joints: Sequence[str] | None = None, span: float = 
 
 def walk_episode(r: Runner, seed: int, speed: float, goal: dict[str, Any], settle_s: float, walk_s: float,
                  window_s: float) -> dict[str, Any]:
-    """One walk with ``goal`` (pose / energy keys) at ``speed``: fell, speed and net cost of transport
-    over the last ``window_s``."""
-    r.reset(seed)
-    ok = r.run(r.steps(settle_s))
-    r.set_goal(speed=float(speed), direction=r.yaw0, **goal)
-    tr = r.trace()
-    ok = ok and r.run(r.steps(walk_s), tr)
-    ws = window_speeds(tr, window_s)
-    rates = tr.arr("energy")[tr.window(window_s)]
-    _, net = measured_cost_of_transport(rates, tr.dt, ws["distance"])
+    """One walk with ``goal`` (pose / energy keys) at ``speed``: fell, speed along the heading and net
+    cost of transport over the last ``window_s``."""
+    walk = settled_walk(r, seed, settle_s, walk_s, window_s, speed=float(speed), **goal)
+    ok, ws, rates, (_, net) = walk["ok"], walk["ws"], walk["rates"], walk["cot"]
     along = ws["speed_disp"] * math.cos(float(wrap_angle(ws["travel_dir"] - r.yaw0)))  # veering off is no speed
     return {"seed": int(seed), "fell": not ok, "speed": along, "net_cot": net,
             "rate_wkg": float(np.mean(rates)) if rates.size else math.nan}

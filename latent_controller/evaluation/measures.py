@@ -171,6 +171,22 @@ def measure_robustness(env, policy: Policy, cfg: EvalConfig, speed_max: float, s
     }
 
 
+def settled_walk(r: Runner, seed: int, settle_s: float, walk_s: float, window_s: float, **goal: Any) -> dict[str, Any]:
+    """Reset with ``seed``, stand ``settle_s``, then ask ``goal`` along the start heading for ``walk_s``:
+    ``ok`` (no fall), the ``trace``, its last ``window_s`` (``window``), the window's speeds (``ws``,
+    :func:`window_speeds`), metabolic ``rates`` and ``(gross, net)`` cost of transport."""
+    r.reset(seed)
+    settled = r.run(r.steps(settle_s))
+    r.set_goal(direction=r.yaw0, **goal)
+    tr = r.trace()
+    ok = settled and r.run(r.steps(walk_s), tr)
+    w = tr.window(window_s)
+    ws = window_speeds(tr, window_s)
+    rates = tr.arr("energy")[w]
+    return {"ok": ok, "trace": tr, "window": w, "ws": ws, "rates": rates,
+            "cot": measured_cost_of_transport(rates, tr.dt, ws["distance"])}
+
+
 def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, progress=None) -> dict:
     """At each of ``gait_speeds`` with a low and a high energy goal: measured metabolic rate, cost
     of transport and gait measures over the last ``gait_window_s`` of ``gait_s``."""
@@ -183,16 +199,10 @@ def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, pro
     for v in cfg.gait_speeds:
         for label, e in zip(("low", "high"), levels):
             v_cmd = min(float(v), vmax)
-            r.reset(seed + i)
+            walk = settled_walk(r, seed + i, cfg.settle_s, cfg.gait_s, cfg.gait_window_s, speed=v_cmd, energy=float(e))
             i += 1
-            settled = r.run(r.steps(cfg.settle_s))
-            r.set_goal(speed=v_cmd, direction=r.yaw0, energy=float(e))
-            tr = r.trace()
-            ok = settled and r.run(r.steps(cfg.gait_s), tr)
-            w = tr.window(cfg.gait_window_s)
-            ws = window_speeds(tr, cfg.gait_window_s)
-            rates = tr.arr("energy")[w]
-            gross, net = measured_cost_of_transport(rates, tr.dt, ws["distance"])
+            ok, tr, w, ws, rates = (walk[k] for k in ("ok", "trace", "window", "ws", "rates"))
+            gross, net = walk["cot"]
             g = gait.gait_summary(tr.arr("contacts")[w], tr.names, tr.dt, speed=ws["speed_disp"],
                                   foot_positions=tr.arr("effector_pos")[w], min_steps=cfg.contact_min_steps)
             key = f"v{v_cmd:g}_{label}"
