@@ -35,6 +35,11 @@ from latent_controller.config import load_config, parse_set
 from latent_controller.file_checks import BadFileError, check_torch_file, cli_main
 
 
+def _taken_at(trainer: Any) -> dict[str, Any]:
+    """Where in the run a controller file was written: ``export`` turns it into the shipped provenance."""
+    return {"iteration": trainer.iteration, "env_steps": trainer.env_steps, "elapsed_s": trainer.elapsed_s}
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m latent_controller.train", description=__doc__.split("\n\n")[0])
     p.add_argument("--config", default=None, help="YAML config (configs/latent/<character>.yaml); default: default.yaml")
@@ -263,9 +268,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                     trainer.best_probe_score = last["probe/score"]
                     trainer.judged_controller.save(out / "best.pt", extra={"probe": {k: v for k, v in last.items()
                                                                                if k.startswith(("probe/", "wm/onpolicy"))},
-                                                                     "iteration": trainer.iteration,
-                                                                     "env_steps": trainer.env_steps,
-                                                                     "elapsed_s": trainer.elapsed_s})
+                                                                     **_taken_at(trainer)})
                     if cfg["logging"]["save_best_state"]:  # resumable from the best point (--resume-from)
                         trainer.save(str(out / "best_state.pt"))
                     keep_best(out, trainer.iteration, int(cfg["logging"]["keep_best"]), cfg["logging"]["save_best_state"])
@@ -292,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
             if time.monotonic() - last_save >= save_every:
                 trainer.save(str(ckpt))
                 # kept current: with a weight average, latest.pt's controller is the online one, not the judged one
-                trainer.judged_controller.save(out / "controller.pt")
+                trainer.judged_controller.save(out / "controller.pt", extra=_taken_at(trainer))
                 log.flush()
                 last_save = time.monotonic()
         if target is None and deadline is None and not stop["signal"]:
@@ -301,7 +304,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         reason = "interrupted"
     finally:
         trainer.save(str(ckpt))
-        trainer.judged_controller.save(out / "controller.pt")  # controller only (small; for shipping)
+        trainer.judged_controller.save(out / "controller.pt", extra=_taken_at(trainer))  # small; for shipping
         log.close()
         if bar is not None:
             bar.close()

@@ -28,6 +28,11 @@ def test_export_half_and_provenance(tmp_path):
     assert LatentController.load(tmp_path / "bounded.pt").max_goal_turn == 1.2
     with pytest.raises(ValueError, match="max_goal_turn"):
         export(out, tmp_path / "bad.pt", max_goal_turn=-1)
+    # the judged controller (the weight average of an averaging run) says where in the run it was taken
+    judged = export(out, tmp_path / "judged.pt", checkpoint="controller.pt")
+    assert judged["source"] == "controller.pt"
+    assert (judged["iterations"], judged["env_steps"]) == (prov["iterations"], prov["env_steps"])
+    assert judged["train_wall_clock_s"] > 0
     assert not (tmp_path / "bad.pt").exists()
     from latent_controller.export import main
 
