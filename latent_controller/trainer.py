@@ -73,6 +73,15 @@ def check_compatible(path: str, ctrl: LatentController, meta: Mapping[str, Any],
         raise BadFileError(path, f"cannot {what}: network config differs ({ctrl.network_config} vs {network_config})")
 
 
+def _with_first_moments(opt_state: Mapping[str, Any]) -> Mapping[str, Any]:
+    """An optimiser state whose first moments were left out of a compact copy
+    (``resumable --drop-first-moments``), with them restarted at zero."""
+    for st in opt_state.get("state", {}).values():
+        if "exp_avg" not in st and "exp_avg_sq" in st:
+            st["exp_avg"] = torch.zeros_like(st["exp_avg_sq"])
+    return opt_state
+
+
 class Trainer:
     """Holds the controller, world model, buffer, collector and optimisers of one training run."""
 
@@ -555,8 +564,8 @@ class Trainer:
                                      f"(this code reads up to {TRAIN_FORMAT_VERSION})")
         self.controller.load_state_dict(data["networks"])
         self.world_model.load_state_dict(tr["world_model"])
-        self.opt_wm.load_state_dict(tr["opt_world_model"])
-        self.opt_policy.load_state_dict(tr["opt_policy"])
+        self.opt_wm.load_state_dict(_with_first_moments(tr["opt_world_model"]))
+        self.opt_policy.load_state_dict(_with_first_moments(tr["opt_policy"]))
         for opt, lr in ((self.opt_wm, self.config["world_model"]["lr"]), (self.opt_policy, self.config["policy"]["lr"])):
             for group in opt.param_groups:  # the config's learning rates win (change them on resume)
                 group["lr"] = float(lr)

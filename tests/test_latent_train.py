@@ -211,6 +211,19 @@ def test_compact_resumable_copy_continues_the_run(tmp_path):
     # the run went on with its own (tiny) config, read from the checkpoint
     assert (tmp_path / "cont" / "config.yaml").read_text().count("hidden: 16") >= 2
 
+    # without the first moments (a run whose networks outgrow the limit): smaller, and it resumes
+    lean = tmp_path / "lean.pt"
+    r_lean = compact(out / "latest.pt", lean, max_mb=2.0, first_moments=False)
+    assert r_lean["buffer_slots"] == r["buffer_slots"] and r_lean["mb"] < r["mb"]  # the same buffer, smaller
+    lean_tr = torch.load(lean, weights_only=True)["training"]
+    for opt in ("opt_policy", "opt_world_model"):
+        states = lean_tr[opt]["state"].values()
+        assert states and all("exp_avg" not in st and "exp_avg_sq" in st for st in states)
+    summary = main(["--out", str(tmp_path / "cont-lean"), "--resume-from", str(lean), "--iterations", "3", "--no-progress"])
+    assert summary["iteration"] == 3
+    resumed = torch.load(tmp_path / "cont-lean" / "latest.pt", weights_only=True)["training"]["opt_policy"]["state"]
+    assert all(st["exp_avg"].abs().sum() > 0 for st in resumed.values())  # restarted at zero, then stepped
+
 
 def test_trainer_flushes_denormals_as_configured():
     from latent_controller.config import load_config
