@@ -11,7 +11,8 @@ with ``policy.average_tau`` > 0) at the same times, ``OUT/best.pt`` (the control
 with the best in-MuJoCo probe score so far; probes run every ``probe.every_minutes``; with
 ``logging.save_best_state`` also ``OUT/best_state.pt``, the training state at that point, for
 ``--resume-from``; the last ``logging.keep_best`` of both also as ``best-ITER.pt`` and
-``best_state-ITER.pt``), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+``best_state-ITER.pt``; with ``logging.snapshot_every_minutes`` > 0 also ``OUT/snapshots/controller-ITER.pt``
+and ``state-ITER.pt`` that often), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
 ``LatentController.load("OUT/latest.pt")`` loads the online controller; ``OUT/controller.pt`` the judged one.
 """
@@ -154,6 +155,17 @@ def keep_best(out: Path, iteration: int, keep: int, with_state: bool = True) -> 
     return kept
 
 
+def snapshot(out: Path, trainer: Any) -> Path:
+    """Write ``OUT/snapshots/controller-ITER.pt`` (the judged controller) and ``state-ITER.pt`` (the run
+    there, for ``--resume-from``); returns the controller's path."""
+    d = out / "snapshots"
+    d.mkdir(exist_ok=True)
+    trainer.save(str(d / f"state-{trainer.iteration:06d}.pt"))
+    path = d / f"controller-{trainer.iteration:06d}.pt"
+    trainer.judged_controller.save(path, extra=_taken_at(trainer))
+    return path
+
+
 @cli_main
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Run training; returns a summary (iterations, mean stage times, last metrics, checkpoint)."""
@@ -234,6 +246,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     log = _MetricsLog(out, trainer.metric_keys(), bool(cfg["logging"]["tensorboard"]))
     save_every = float(cfg["logging"]["save_every_minutes"]) * 60.0
+    snapshot_every = float(cfg["logging"].get("snapshot_every_minutes") or 0.0) * 60.0
     print_every = max(1, int(cfg["logging"]["print_every"]))
     start_iter = trainer.iteration
     target = args.iterations
@@ -246,7 +259,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                    file=sys.stderr)
     totals = {"time/collect": 0.0, "time/world_model": 0.0, "time/policy": 0.0, "time/total": 0.0}
     last: dict[str, float] = {}
-    last_save = time.monotonic()
+    last_save = last_snapshot = time.monotonic()
     probe_every = float(cfg["probe"]["every_minutes"]) * 60.0
     last_probe = time.monotonic() - (probe_every if start_iter == 0 else 0.0)
     reason = "iterations"
@@ -298,6 +311,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 trainer.judged_controller.save(out / "controller.pt", extra=_taken_at(trainer))
                 log.flush()
                 last_save = time.monotonic()
+            if snapshot_every > 0 and time.monotonic() - last_snapshot >= snapshot_every:
+                snapshot(out, trainer)
+                last_snapshot = time.monotonic()
         if target is None and deadline is None and not stop["signal"]:
             reason = "done"
     except KeyboardInterrupt:

@@ -438,3 +438,19 @@ def test_controller_pt_holds_the_judged_average_at_every_save(tmp_path, monkeypa
         c.set_latent_noise(0.0)
     assert not np.allclose(judged.act(obs), online.act(obs))  # tau 0.5: the average lags the online weights
     assert train_cli.__doc__ and "the judged one" in train_cli.__doc__
+
+
+def test_snapshots_keep_the_judged_controller_and_its_state(tmp_path):
+    out = tmp_path / "run"
+    run(out, "--iterations", "2", "--set", "logging.snapshot_every_minutes=1e-6")
+    snaps = out / "snapshots"
+    assert sorted(p.name for p in snaps.iterdir()) == ["controller-000001.pt", "controller-000002.pt",
+                                                      "state-000001.pt", "state-000002.pt"]
+    ctrl = torch.load(snaps / "controller-000001.pt", weights_only=True)
+    assert ctrl["iteration"] == 1 and "training" not in ctrl
+    assert torch.load(snaps / "state-000001.pt", weights_only=True)["training"]["iteration"] == 1
+    summary = main(["--out", str(tmp_path / "branch"), "--resume-from", str(snaps / "state-000001.pt"),
+                    "--iterations", "2", "--no-progress"])
+    assert summary["iteration"] == 2 and summary["iterations"] == 1
+    run(tmp_path / "off", "--iterations", "1")  # the default: no snapshots
+    assert not (tmp_path / "off" / "snapshots").exists()

@@ -182,5 +182,8 @@ logging:
                              # so a run can go on from its best point (every run so far forgot its stand again)
   keep_best: 4               # also keep the last N bests as OUT/best-ITER.pt (+ best_state-ITER.pt): the short probe
                              # does not always rank two bests as the milestones do (0: only the latest best)
+  snapshot_every_minutes: 0  # > 0: also OUT/snapshots/controller-ITER.pt (the judged controller) and state-ITER.pt
+                             # (for --resume-from) this often, to judge by the milestones later (runs drift off
+                             # their best point whatever the probe says: training log 23d, 24b)
   save_buffer: float16       # replay buffer in latest.pt: false | true (float32) | float16 (half the size);
                              # a resume that refills the buffer by warm-up loses what the run learned
