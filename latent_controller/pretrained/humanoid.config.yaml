@@ -4,7 +4,7 @@ env:
   kwargs:
     fall_height_fraction: 0.8
     fall_patience: 3
-seed: 2
+seed: 0
 device: cpu
 torch_threads: 1
 bf16: false
@@ -48,6 +48,10 @@ policy:
   grad_clip: 1.0
   state_grad_clip: 0.5
   sample_latent: true
+  logit_penalty:
+    weight: 0.0
+    margin: 4.0
+  average_tau: 0.01
   start_iteration: 5
   kl:
     start: 0.00025
@@ -71,7 +75,7 @@ objective:
       weight: 0.05
       form: averaged
     energy:
-      weight: 0.1
+      weight: 0.5
       form: step
   height_target_fraction: 0.95
   action_l2: 0.001
@@ -120,6 +124,7 @@ probe:
   walk_speed: 1.5
   turn_range: 1.5
   stand_drift_weight: 0.5
+  walk_error_weight: 0.5
 goals:
   speed:
   - 0
@@ -128,6 +133,7 @@ goals:
   direction_range: 1.5
   p_independent_facing: 0.2
   energy: null
+  energy_pairs: false
   p_rest_posture: 0.5
 collection:
   steps_per_iteration: 1024
@@ -146,4 +152,5 @@ logging:
   print_every: 10
   tensorboard: true
   save_best_state: true
+  keep_best: 4
   save_buffer: float16

@@ -11,7 +11,7 @@ hyperparams:
   n_envs: 4
   n_epochs: 5
   n_steps: 512
-  n_timesteps: 1000000.0
+  n_timesteps: 2000000.0
   normalize: true
   policy: MlpPolicy
   policy_kwargs: dict(log_std_init=-1.0, activation_fn=nn.ReLU, net_arch=dict(pi=[256,
