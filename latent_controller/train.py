@@ -155,14 +155,21 @@ def keep_best(out: Path, iteration: int, keep: int, with_state: bool = True) -> 
     return kept
 
 
-def snapshot(out: Path, trainer: Any) -> Path:
-    """Write ``OUT/snapshots/controller-ITER.pt`` (the judged controller) and ``state-ITER.pt`` (the run
-    there, for ``--resume-from``); returns the controller's path."""
+def save_latest(out: Path, trainer: Any) -> None:
+    """``OUT/latest.pt`` (the run) and ``OUT/controller.pt`` (the judged controller: with a weight
+    average, latest.pt's controller is the online one)."""
+    trainer.save(str(out / "latest.pt"))
+    trainer.judged_controller.save(out / "controller.pt", extra=_taken_at(trainer))
+
+
+def snapshot(out: Path, iteration: int) -> Path:
+    """Copy the files :func:`save_latest` just wrote to ``OUT/snapshots/state-ITER.pt`` (for
+    ``--resume-from``) and ``controller-ITER.pt``; returns the controller's copy."""
     d = out / "snapshots"
     d.mkdir(exist_ok=True)
-    trainer.save(str(d / f"state-{trainer.iteration:06d}.pt"))
-    path = d / f"controller-{trainer.iteration:06d}.pt"
-    trainer.judged_controller.save(path, extra=_taken_at(trainer))
+    shutil.copy2(out / "latest.pt", d / f"state-{iteration:06d}.pt")
+    path = d / f"controller-{iteration:06d}.pt"
+    shutil.copy2(out / "controller.pt", path)
     return path
 
 
@@ -246,7 +253,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     log = _MetricsLog(out, trainer.metric_keys(), bool(cfg["logging"]["tensorboard"]))
     save_every = float(cfg["logging"]["save_every_minutes"]) * 60.0
-    snapshot_every = float(cfg["logging"].get("snapshot_every_minutes") or 0.0) * 60.0
+    snapshot_every = float(cfg["logging"]["snapshot_every_minutes"]) * 60.0
     print_every = max(1, int(cfg["logging"]["print_every"]))
     start_iter = trainer.iteration
     target = args.iterations
@@ -305,22 +312,20 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
                 print(f"it {trainer.iteration}: obj {last['policy/objective']:.4f} fall {last['collect/fall_rate']:.2f} "
                       f"speed_err {last['collect/speed_error']:.3f} wm {last['wm/loss']:.4f} "
                       f"({last['time/total']:.2f}s)", flush=True)
-            if time.monotonic() - last_save >= save_every:
-                trainer.save(str(ckpt))
-                # kept current: with a weight average, latest.pt's controller is the online one, not the judged one
-                trainer.judged_controller.save(out / "controller.pt", extra=_taken_at(trainer))
+            snapshot_due = snapshot_every > 0 and time.monotonic() - last_snapshot >= snapshot_every
+            if snapshot_due or time.monotonic() - last_save >= save_every:
+                save_latest(out, trainer)
                 log.flush()
                 last_save = time.monotonic()
-            if snapshot_every > 0 and time.monotonic() - last_snapshot >= snapshot_every:
-                snapshot(out, trainer)
-                last_snapshot = time.monotonic()
+                if snapshot_due:  # a copy of what was just saved: the state is serialised once
+                    snapshot(out, trainer.iteration)
+                    last_snapshot = last_save
         if target is None and deadline is None and not stop["signal"]:
             reason = "done"
     except KeyboardInterrupt:
         reason = "interrupted"
     finally:
-        trainer.save(str(ckpt))
-        trainer.judged_controller.save(out / "controller.pt", extra=_taken_at(trainer))  # small; for shipping
+        save_latest(out, trainer)
         log.close()
         if bar is not None:
             bar.close()
