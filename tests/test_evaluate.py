@@ -262,3 +262,25 @@ def test_posture_response_follows_what_the_policy_does():
     with pytest.raises(ValueError, match="posture condition 'bad'.*elbow_x"):
         measure_posture(env, policy, cfg, {"bad": {"elbow_x": 1.0}})
     env.close()
+
+
+def test_robustness_names_the_goal_a_fall_was_asked():
+    from types import SimpleNamespace
+
+    from latent_controller.evaluation.measures import _last_goal
+    from latent_controller.evaluation.runner import Trace
+
+    tr = Trace(dt=0.03, names=[])
+    tr.velocity = [(0.0, 0.0)] * 10
+    tr.facing = [0.0] * 5 + [math.pi / 2] * 5
+    schedule = {0: {"speed": 1.0, "direction": 0.5, "energy": 5.0},
+                6: {"speed": 2.5, "direction": -math.pi / 2, "energy": 12.0}}
+    r = SimpleNamespace(yaw0=0.2)
+    g = _last_goal(r, tr, schedule)
+    assert g["speed"] == 2.5 and g["energy"] == 12.0
+    assert g["turn_deg"] == pytest.approx(180.0)  # asked the way back from where it faced at the switch
+    assert g["after_switch_s"] == pytest.approx(4 * 0.03)
+    tr.velocity, tr.facing = tr.velocity[:3], tr.facing[:3]  # fell before the second goal: the first, from yaw0
+    g = _last_goal(r, tr, schedule)
+    assert g["speed"] == 1.0 and g["turn_deg"] == pytest.approx(math.degrees(0.3))
+    assert g["after_switch_s"] == pytest.approx(3 * 0.03)

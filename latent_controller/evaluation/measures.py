@@ -159,16 +159,32 @@ def measure_robustness(env, policy: Policy, cfg: EvalConfig, speed_max: float, s
             hand_steps += int(c[:, hands].any(1).sum())
         steps_total += len(tr)
         rows.append({"fell": not ok, "fallen": tr.fallen, "unstable": tr.unstable, "time_s": len(tr) * tr.dt,
-                     "goal_switches": len(schedule)})
+                     "goal_switches": len(schedule), "last_goal": _last_goal(r, tr, schedule)})
         if progress is not None:
             progress.update(1)
     falls = sum(row["fell"] for row in rows)
+    fell_goals = [row["last_goal"] for row in rows if row["fell"]]
     return {
         "episodes": len(rows), "falls": int(falls), "fall_rate": falls / len(rows) if rows else float("nan"),
         "episode_s": cfg.robust_episode_s, "switch_s": list(cfg.robust_switch_s), "speed_max": speed_max,
         "hand_weight_fraction": hand_steps / steps_total if steps_total else float("nan"),
+        # what the falls were asked: their goals' speed and turn, and how long after the switch they fell
+        "falls_goal_speed": [g["speed"] for g in fell_goals],
+        "falls_goal_turn_deg": [g["turn_deg"] for g in fell_goals],
+        "falls_after_switch_s": [g["after_switch_s"] for g in fell_goals],
         "per_episode": rows,
     }
+
+
+def _last_goal(r: Runner, tr, schedule: dict[int, dict]) -> dict[str, float]:
+    """The goal in force at the end of a scheduled rollout: its speed and energy, the turn it asked
+    (travel direction against the facing at its switch, degrees) and the seconds it had been in force."""
+    k = max(step for step in schedule if step < max(len(tr), 1))
+    g = schedule[k]
+    facing = tr.arr("facing")
+    heading = r.yaw0 if k == 0 or facing.size < k else float(facing[k - 1])
+    return {"speed": g["speed"], "energy": g["energy"], "turn_deg": math.degrees(abs(float(wrap_angle(g["direction"] - heading)))),
+            "after_switch_s": (len(tr) - k) * tr.dt}
 
 
 def settled_walk(r: Runner, seed: int, settle_s: float, walk_s: float, window_s: float, **goal: Any) -> dict[str, Any]:
