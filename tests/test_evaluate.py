@@ -126,6 +126,7 @@ def test_evaluate_end_to_end_constant_policy(tmp_path):
     assert data["robustness"]["episodes"] == 2
     assert len(data["energy_gait"]["conditions"]) == 2
     assert all(c["metabolic_rate_wkg"] > 0 for c in data["energy_gait"]["conditions"])
+    assert all(c["root_tilt_deg"] >= 0 for c in data["energy_gait"]["conditions"])
     assert [c["condition"] for c in data["posture"]["summary"]] == ["crouch", "right_leg_bent", "bent_elbows"]
     assert (tmp_path / "posture.png").stat().st_size > 0
     assert data["latent_space"]["n"] == 2 and calls
@@ -284,3 +285,13 @@ def test_robustness_names_the_goal_a_fall_was_asked():
     g = _last_goal(r, tr, schedule)
     assert g["speed"] == 1.0 and g["turn_deg"] == pytest.approx(math.degrees(0.3))
     assert g["after_switch_s"] == pytest.approx(3 * 0.03)
+
+
+def test_root_sway_hand_computed():
+    from latent_controller.evaluation.measures import root_sway
+
+    tilt = np.radians([10.0, 20.0, 10.0, 20.0])
+    s = root_sway(np.cos(tilt), np.array([0.9, 1.0, 0.9, 1.0]))
+    assert s["root_tilt_deg"] == pytest.approx(15.0) and s["root_tilt_std_deg"] == pytest.approx(5.0)
+    assert s["root_bob_m"] == pytest.approx(0.05)
+    assert math.isnan(root_sway(np.zeros(0), np.zeros(0))["root_bob_m"])

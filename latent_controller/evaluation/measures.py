@@ -203,6 +203,16 @@ def settled_walk(r: Runner, seed: int, settle_s: float, walk_s: float, window_s:
             "cot": measured_cost_of_transport(rates, tr.dt, ws["distance"])}
 
 
+def root_sway(up: np.ndarray, height: np.ndarray) -> dict[str, float]:
+    """How the root moves within a walk: its tilt from vertical (mean and std, degrees; ``up`` is
+    the z of its z axis) and its vertical bob (std of its height, m). A per-step uprightness term
+    holds the root still; an averaged one lets it sway within the stride (the L_up ablation)."""
+    if up.size == 0:
+        return {"root_tilt_deg": float("nan"), "root_tilt_std_deg": float("nan"), "root_bob_m": float("nan")}
+    tilt = np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))
+    return {"root_tilt_deg": float(tilt.mean()), "root_tilt_std_deg": float(tilt.std()), "root_bob_m": float(height.std())}
+
+
 def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, progress=None) -> dict:
     """At each of ``gait_speeds`` with a low and a high energy goal: measured metabolic rate, cost
     of transport and gait measures over the last ``gait_window_s`` of ``gait_s``."""
@@ -227,6 +237,7 @@ def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, pro
                 "fell": not ok, "achieved_speed": ws["speed_disp"], "achieved_speed_inst": ws["speed_inst"],
                 "metabolic_rate_wkg": float(np.nanmean(rates)) if rates.size else float("nan"),
                 "cost_of_transport_jkgm": gross, "net_cost_of_transport_jkgm": net, "gait": g,
+                **root_sway(tr.arr("up")[w], tr.arr("height")[w]),
             })
             traces[key] = {"dt": tr.dt, "names": tr.names, "contacts": tr.arr("contacts")[w]}
             if progress is not None:

@@ -73,13 +73,15 @@ def markdown_report(m: dict) -> str:
     if eg:
         L += ["", "## Energy and gait", "", f"energy goals (low, high): {eg['energy_levels']} W/kg; measured over the last {eg['window_s']} s", "",
               "| condition | speed (m/s) | rate (W/kg) | CoT (J/kg/m) | net CoT | duty | stride f (Hz) | stride len (m) | "
-              "stance sym | step sym | flight | hands | fell |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "stance sym | step sym | flight | hands | root tilt (deg) | root bob (m) | fell |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for c in eg["conditions"]:
             g = c["gait"]
             L.append(f"| {c['key']} | {_fmt(c['achieved_speed'])} | {_fmt(c['metabolic_rate_wkg'])} | {_fmt(c['cost_of_transport_jkgm'])} | "
                      f"{_fmt(c['net_cost_of_transport_jkgm'])} | {_fmt(g['duty_factor_mean'])} | {_fmt(g['stride_frequency_hz'])} | "
                      f"{_fmt(g['stride_length_m'])} | {_fmt(g['stance_symmetry'])} | {_fmt(g['step_length_symmetry'])} | "
-                     f"{_fmt(g['flight_fraction'])} | {_fmt(g['hand_weight_fraction'])} | {_fmt(c['fell'])} |")
+                     f"{_fmt(g['flight_fraction'])} | {_fmt(g['hand_weight_fraction'])} | "
+                     f"{_fmt(c.get('root_tilt_deg'), 2)} ± {_fmt(c.get('root_tilt_std_deg'), 2)} | {_fmt(c.get('root_bob_m'))} | {_fmt(c['fell'])} |")
     po = m.get("posture")
     if po:
         L += ["", "## Runtime target posture", "", f"stand {po['settle_s']} s, then the posture (or the rest pose) asked for "
