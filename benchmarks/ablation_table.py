@@ -1,0 +1,140 @@
+"""Per-step against averaged objective terms (issue 18's L_up / L_pose ablation): one table and one plot.
+
+    python benchmarks/ablation_table.py --run ARM LABEL DIR [--run ...] [--plot out.png]
+
+Each DIR holds a run's `milestones.json` (`latent_controller.milestones --json`) and `metrics.json`
+(`latent_controller.evaluate --sections energy_gait posture`). Prints one markdown row per run, then
+one row per arm with the mean and the range over its runs. Gait columns are the 1.3 m/s walk at the
+lowest energy goal; the rest-pose error is the mean joint-angle distance from the rest posture while
+the rest posture is asked (at 0 and 1.0 m/s): what a per-step L_pose holds tight and an averaged one
+lets swing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+M2_ROWS = ("walk_0.5", "walk_1.0", "walk_1.5", "any_0.5", "any_1.0", "any_1.5", "switch", "stop")
+ANY_ROWS = ("any_0.5", "any_1.0", "any_1.5")
+COLUMNS = (  # key, header, digits
+    ("m2", "M2 passed", 0), ("any", "any direction passed", 0), ("energy", "pairs cheaper at low goal", 0),
+    ("cot_low", "net CoT low (J/kg/m)", 2), ("cot_high", "net CoT high", 2), ("stride_hz", "stride f (Hz)", 2),
+    ("stride_m", "stride (m)", 2), ("stance_sym", "stance sym", 2), ("tilt", "root tilt (deg)", 1),
+    ("tilt_std", "tilt std (deg)", 2), ("bob_cm", "root bob (cm)", 2), ("rest_err_0", "rest-pose error, stand (rad)", 3),
+    ("rest_err_1", "rest-pose error, 1 m/s (rad)", 3),
+)
+
+
+def run_measures(run_dir: Path) -> dict[str, Any]:
+    """The table's numbers for one run folder (NaN where a walk fell or a section is missing)."""
+    ms = json.loads((run_dir / "milestones.json").read_text())
+    m = json.loads((run_dir / "metrics.json").read_text())
+    n = ms["episodes"]
+    out: dict[str, Any] = {
+        "m2": sum(ms[r]["passed"] for r in M2_ROWS), "m2_of": n * len(M2_ROWS),
+        "any": sum(ms[r]["passed"] for r in ANY_ROWS), "any_of": n * len(ANY_ROWS),
+        "energy": ms["energy"]["cheaper_at_low"], "energy_of": ms["energy"]["pairs"],
+        "cot_low": ms["energy"]["net_cot_low_mean"], "cot_high": ms["energy"]["net_cot_high_mean"],
+        "M1": ms["M1"], "M2": ms["M2"], "Energy": ms["Energy"],
+    }
+    cond = next((c for c in m["energy_gait"]["conditions"] if c["key"] == "v1.3_low"), None)
+    up = cond is not None and not cond["fell"]
+    g = cond["gait"] if up else {}
+    nan = float("nan")
+    out.update(stride_hz=g.get("stride_frequency_hz", nan), stride_m=g.get("stride_length_m", nan),
+               stance_sym=g.get("stance_symmetry", nan), tilt=cond.get("root_tilt_deg", nan) if up else nan,
+               tilt_std=cond.get("root_tilt_std_deg", nan) if up else nan,
+               bob_cm=100.0 * cond.get("root_bob_m", nan) if up else nan)
+    for speed, key in ((0.0, "rest_err_0"), (1.0, "rest_err_1")):
+        errs = [s["error_rest_goal_rad"]["mean"] for s in m.get("posture", {}).get("summary", []) if s["speed_goal"] == speed]
+        out[key] = sum(errs) / len(errs) if errs else nan
+    return out
+
+
+def fmt(v: Any, digits: int) -> str:
+    if isinstance(v, float) and not math.isfinite(v):
+        return "–"
+    return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
+
+
+def cell(row: dict[str, Any], key: str, digits: int) -> str:
+    of = row.get(f"{key}_of")
+    return f"{row[key]} / {of}" if of is not None else fmt(row[key], digits)
+
+
+def spread(values: Sequence[float], digits: int) -> str:
+    v = [float(x) for x in values if math.isfinite(float(x))]
+    if not v:
+        return "–"
+    mean = sum(v) / len(v)
+    return fmt(mean, digits) if len(v) == 1 else f"{fmt(mean, digits)} ({fmt(min(v), digits)}–{fmt(max(v), digits)})"
+
+
+def table(runs: list[tuple[str, str, dict[str, Any]]]) -> str:
+    head = "| arm | run | M1 / M2 / energy | " + " | ".join(h for _, h, _ in COLUMNS) + " |"
+    lines = [head, "|" + "---|" * (3 + len(COLUMNS))]
+    yn = {True: "pass", False: "fail"}
+    for arm, label, r in runs:
+        lines.append(f"| {arm} | {label} | {yn[r['M1']]} / {yn[r['M2']]} / {yn[r['Energy']]} | "
+                     + " | ".join(cell(r, k, d) for k, _, d in COLUMNS) + " |")
+    lines += ["", "| arm | runs | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
+    for arm in dict.fromkeys(a for a, _, _ in runs):
+        rs = [r for a, _, r in runs if a == arm]
+        lines.append(f"| {arm} | {len(rs)} | " + " | ".join(spread([r[k] for r in rs], d) for k, _, d in COLUMNS) + " |")
+    return "\n".join(lines)
+
+
+def plot(runs: list[tuple[str, str, dict[str, Any]]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = ("m2", "cot_low", "stride_hz", "stance_sym", "tilt_std", "bob_cm", "rest_err_0", "rest_err_1")
+    heads = dict((k, h) for k, h, _ in COLUMNS)
+    arms = list(dict.fromkeys(a for a, _, _ in runs))
+    fig, axes = plt.subplots(2, 4, figsize=(14, 6))
+    for ax, key in zip(axes.flat, keys):
+        for i, arm in enumerate(arms):
+            vals = [r[key] for a, _, r in runs if a == arm]
+            ax.scatter([i] * len(vals), vals, s=40, zorder=3)
+            finite = [v for v in vals if math.isfinite(v)]
+            if finite:
+                ax.hlines(sum(finite) / len(finite), i - 0.25, i + 0.25, color="k")
+        ax.set_xticks(range(len(arms)), arms, rotation=15)
+        ax.set_title(heads[key] + (" (of 80)" if key == "m2" else ""), fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Per-step against averaged L_up / L_pose: each point a training seed, the bar their mean")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> str:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p.add_argument("--run", nargs=3, action="append", metavar=("ARM", "LABEL", "DIR"), required=True,
+                   help="an arm name, a run label and the folder with its milestones.json and metrics.json")
+    p.add_argument("--plot", type=Path, help="also write this PNG")
+    args = p.parse_args(argv)
+    runs = []
+    for arm, label, d in args.run:
+        folder = Path(d)
+        missing = [f for f in ("milestones.json", "metrics.json") if not (folder / f).is_file()]
+        if missing:
+            p.error(f"{folder}: no {' and no '.join(missing)}")
+        runs.append((arm, label, run_measures(folder)))
+    text = table(runs)
+    print(text)
+    if args.plot:
+        plot(runs, args.plot)
+        print(f"wrote {args.plot}")
+    return text
+
+
+if __name__ == "__main__":
+    main()
