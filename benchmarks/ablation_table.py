@@ -49,6 +49,9 @@ def run_measures(run_dir: Path) -> dict[str, Any]:
                stance_sym=g.get("stance_symmetry", nan), tilt=cond.get("root_tilt_deg", nan) if up else nan,
                tilt_std=cond.get("root_tilt_std_deg", nan) if up else nan,
                bob_cm=100.0 * cond.get("root_bob_m", nan) if up else nan)
+    for k, v in out.items():  # a measure a section could not take (no pair walked, no stride) reads NaN
+        if v is None:
+            out[k] = nan
     for speed, key in ((0.0, "rest_err_0"), (1.0, "rest_err_1")):
         errs = [s["error_rest_goal_rad"]["mean"] for s in m.get("posture", {}).get("summary", []) if s["speed_goal"] == speed]
         out[key] = sum(errs) / len(errs) if errs else nan
