@@ -2,8 +2,8 @@
 
     python benchmarks/ablation_table.py --run ARM LABEL DIR [--run ...] [--plot out.png]
 
-Each DIR holds a run's `milestones.json` (`latent_controller.milestones --json`) and `metrics.json`
-(`latent_controller.evaluate --sections energy_gait posture`). Prints one markdown row per run, then
+Each DIR holds a run's `milestones.json` (`latent_controller.milestones --json`) and one `metrics*.json`
+per evaluation seed (`latent_controller.evaluate --sections energy_gait posture --seed E`). Prints one markdown row per run, then
 one row per arm with the mean and the range over its runs. Gait columns are the 1.3 m/s walk at the
 lowest energy goal; the rest-pose error is the mean joint-angle distance from the rest posture while
 the rest posture is asked (at 0 and 1.0 m/s): what a per-step L_pose holds tight and an averaged one
@@ -22,18 +22,26 @@ M2_ROWS = ("walk_0.5", "walk_1.0", "walk_1.5", "any_0.5", "any_1.0", "any_1.5", 
 ANY_ROWS = ("any_0.5", "any_1.0", "any_1.5")
 COLUMNS = (  # key, header, digits
     ("m2", "M2 passed", 0), ("any", "any direction passed", 0), ("energy", "pairs cheaper at low goal", 0),
-    ("cot_low", "net CoT low (J/kg/m)", 2), ("cot_high", "net CoT high", 2), ("stride_hz", "stride f (Hz)", 2),
+    ("cot_low", "net CoT low (J/kg/m)", 2), ("cot_high", "net CoT high", 2), ("walks", "1.3 m/s walks up", 0),
+    ("stride_hz", "stride f (Hz)", 2),
     ("stride_m", "stride (m)", 2), ("stance_sym", "stance sym", 2), ("tilt", "root tilt (deg)", 1),
     ("tilt_std", "tilt std (deg)", 2), ("bob_cm", "root bob (cm)", 2), ("rest_err_0", "rest-pose error, stand (rad)", 3),
     ("rest_err_1", "rest-pose error, 1 m/s (rad)", 3),
 )
 
 
+def _mean(values: list) -> float:
+    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
+    return sum(v) / len(v) if v else float("nan")
+
+
 def run_measures(run_dir: Path) -> dict[str, Any]:
-    """The table's numbers for one run folder (NaN where a walk fell or a section is missing)."""
+    """The table's numbers for one run folder: its milestones, and the walks of every evaluation in
+    it (``metrics*.json``, one per evaluation seed) averaged over those that stayed up."""
     ms = json.loads((run_dir / "milestones.json").read_text())
-    m = json.loads((run_dir / "metrics.json").read_text())
+    evals = [json.loads(f.read_text()) for f in sorted(run_dir.glob("metrics*.json"))]
     n = ms["episodes"]
+    nan = float("nan")
     out: dict[str, Any] = {
         "m2": sum(ms[r]["passed"] for r in M2_ROWS), "m2_of": n * len(M2_ROWS),
         "any": sum(ms[r]["passed"] for r in ANY_ROWS), "any_of": n * len(ANY_ROWS),
@@ -41,20 +49,19 @@ def run_measures(run_dir: Path) -> dict[str, Any]:
         "cot_low": ms["energy"]["net_cot_low_mean"], "cot_high": ms["energy"]["net_cot_high_mean"],
         "M1": ms["M1"], "M2": ms["M2"], "Energy": ms["Energy"],
     }
-    cond = next((c for c in m["energy_gait"]["conditions"] if c["key"] == "v1.3_low"), None)
-    up = cond is not None and not cond["fell"]
-    g = cond["gait"] if up else {}
-    nan = float("nan")
-    out.update(stride_hz=g.get("stride_frequency_hz", nan), stride_m=g.get("stride_length_m", nan),
-               stance_sym=g.get("stance_symmetry", nan), tilt=cond.get("root_tilt_deg", nan) if up else nan,
-               tilt_std=cond.get("root_tilt_std_deg", nan) if up else nan,
-               bob_cm=100.0 * cond.get("root_bob_m", nan) if up else nan)
-    for k, v in out.items():  # a measure a section could not take (no pair walked, no stride) reads NaN
+    for k, v in out.items():  # no pair walked: the cost reads NaN
         if v is None:
             out[k] = nan
+    walks = [c for m in evals for c in m["energy_gait"]["conditions"] if c["key"] == "v1.3_low" and not c["fell"]]
+    out["walks"], out["walks_of"] = len(walks), len(evals)
+    out.update(stride_hz=_mean([c["gait"]["stride_frequency_hz"] for c in walks]),
+               stride_m=_mean([c["gait"]["stride_length_m"] for c in walks]),
+               stance_sym=_mean([c["gait"]["stance_symmetry"] for c in walks]),
+               tilt=_mean([c.get("root_tilt_deg") for c in walks]), tilt_std=_mean([c.get("root_tilt_std_deg") for c in walks]),
+               bob_cm=100.0 * _mean([c.get("root_bob_m") for c in walks]))
     for speed, key in ((0.0, "rest_err_0"), (1.0, "rest_err_1")):
-        errs = [s["error_rest_goal_rad"]["mean"] for s in m.get("posture", {}).get("summary", []) if s["speed_goal"] == speed]
-        out[key] = sum(errs) / len(errs) if errs else nan
+        out[key] = _mean([s["error_rest_goal_rad"]["mean"] for m in evals for s in (m.get("posture") or {}).get("summary", [])
+                          if s["speed_goal"] == speed])
     return out
 
 
@@ -127,9 +134,8 @@ def main(argv: Sequence[str] | None = None) -> str:
     runs = []
     for arm, label, d in args.run:
         folder = Path(d)
-        missing = [f for f in ("milestones.json", "metrics.json") if not (folder / f).is_file()]
-        if missing:
-            p.error(f"{folder}: no {' and no '.join(missing)}")
+        if not (folder / "milestones.json").is_file() or not any(folder.glob("metrics*.json")):
+            p.error(f"{folder}: needs milestones.json and at least one metrics*.json")
         runs.append((arm, label, run_measures(folder)))
     text = table(runs)
     print(text)
