@@ -18,8 +18,9 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-M2_ROWS = ("walk_0.5", "walk_1.0", "walk_1.5", "any_0.5", "any_1.0", "any_1.5", "switch", "stop")
-ANY_ROWS = ("any_0.5", "any_1.0", "any_1.5")
+from latent_controller.evaluation.measures import _spread
+from latent_controller.milestones import m2_episodes
+
 COLUMNS = (  # key, header, digits
     ("m2", "M2 passed", 0), ("any", "any direction passed", 0), ("energy", "pairs cheaper at low goal", 0),
     ("cot_low", "net CoT low (J/kg/m)", 2), ("cot_high", "net CoT high", 2), ("walks", "1.3 m/s walks up", 0),
@@ -31,8 +32,7 @@ COLUMNS = (  # key, header, digits
 
 
 def _mean(values: list) -> float:
-    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
-    return sum(v) / len(v) if v else float("nan")
+    return _spread([float(x) for x in values if x is not None])["mean"]
 
 
 def run_measures(run_dir: Path) -> dict[str, Any]:
@@ -40,11 +40,12 @@ def run_measures(run_dir: Path) -> dict[str, Any]:
     it (``metrics*.json``, one per evaluation seed) averaged over those that stayed up."""
     ms = json.loads((run_dir / "milestones.json").read_text())
     evals = [json.loads(f.read_text()) for f in sorted(run_dir.glob("metrics*.json"))]
-    n = ms["episodes"]
     nan = float("nan")
+    m2, m2_of = m2_episodes(ms)
+    anywhere = [t for t in ms if t.startswith("any_")]
     out: dict[str, Any] = {
-        "m2": sum(ms[r]["passed"] for r in M2_ROWS), "m2_of": n * len(M2_ROWS),
-        "any": sum(ms[r]["passed"] for r in ANY_ROWS), "any_of": n * len(ANY_ROWS),
+        "m2": m2, "m2_of": m2_of,
+        "any": sum(ms[t]["passed"] for t in anywhere), "any_of": ms["episodes"] * len(anywhere),
         "energy": ms["energy"]["cheaper_at_low"], "energy_of": ms["energy"]["pairs"],
         "cot_low": ms["energy"]["net_cot_low_mean"], "cot_high": ms["energy"]["net_cot_high_mean"],
         "M1": ms["M1"], "M2": ms["M2"], "Energy": ms["Energy"],
@@ -77,11 +78,10 @@ def cell(row: dict[str, Any], key: str, digits: int) -> str:
 
 
 def spread(values: Sequence[float], digits: int) -> str:
-    v = [float(x) for x in values if math.isfinite(float(x))]
-    if not v:
+    s = _spread([float(x) for x in values])
+    if not math.isfinite(s["mean"]):
         return "–"
-    mean = sum(v) / len(v)
-    return fmt(mean, digits) if len(v) == 1 else f"{fmt(mean, digits)} ({fmt(min(v), digits)}–{fmt(max(v), digits)})"
+    return fmt(s["mean"], digits) if s["min"] == s["max"] else f"{fmt(s['mean'], digits)} ({fmt(s['min'], digits)}–{fmt(s['max'], digits)})"
 
 
 def table(runs: list[tuple[str, str, dict[str, Any]]]) -> str:

@@ -86,6 +86,18 @@ def tasks_for(character: str) -> dict[str, Task]:
 TASKS = tasks_for("humanoid")
 
 
+def m2_counts(tasks: Sequence[str]) -> dict[str, str]:
+    """M2's tasks among ``tasks`` -> the count it judges: walks by ``passed`` (up and within the speed
+    error), switch and stop by ``full`` (up the whole episode)."""
+    return {t: "full" if t in ("switch", "stop") else "passed" for t in tasks if t != "stand" and t != ENERGY_TASK}
+
+
+def m2_episodes(result: dict) -> tuple[int, int]:
+    """(episodes M2 counts as passed, episodes it judged) in a :func:`measure` result."""
+    m2 = m2_counts([t for t in result if isinstance(result[t], dict)])
+    return sum(int(result[t][k]) for t, k in m2.items()), int(result["episodes"]) * len(m2)
+
+
 def check_tasks(tasks: Sequence[str] | None, character: str = "humanoid") -> list[str]:
     """The task names to measure, in :func:`tasks_for` order (None: all); an unknown name is a
     ``ValueError`` naming it and the character's valid ones."""
@@ -138,7 +150,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     need = math.ceil(PASS_SHARE * episodes)
     # M1: the stand; M2: every other task, walks by their speed error, switch and stop by surviving
     out["M1"] = out["stand"]["full"] >= need if "stand" in out else None
-    m2 = {t: "full" if t in ("switch", "stop") else "passed" for t in all_tasks if t != "stand"}
+    m2 = m2_counts(all_tasks)
     out["M2"] = all(out[t][k] >= need for t, k in m2.items()) if all(t in out for t in m2) else None
     e = out.get(ENERGY_TASK)
     out["Energy"] = None if e is None else bool(e["pairs"] >= need and e["cheaper_at_low"] >= need)

@@ -376,6 +376,7 @@ def test_milestones_count_an_episode_that_stays_up_as_full(monkeypatch):
     res = milestones.measure(Ctrl(), episodes=2, seconds=10.0)
     assert res["stand"]["full"] == 2 and res["M1"]
     assert res["switch"]["full"] == 2 and res["stop"]["full"] == 2 and res["M2"]
+    assert milestones.m2_episodes(res) == (16, 16)  # 8 M2 tasks x 2 episodes, every one passed
     # energy: 1.3 m/s at the env's lowest and highest energy goal, the same seeds; cheaper at the lowest passes
     e = res["energy"]
     assert e["energy_goals"] == [0.0, 30.0] and e["pairs"] == 2 and e["cheaper_at_low"] == 2 and res["Energy"] is True

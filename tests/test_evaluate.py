@@ -295,3 +295,14 @@ def test_root_sway_hand_computed():
     assert s["root_tilt_deg"] == pytest.approx(15.0) and s["root_tilt_std_deg"] == pytest.approx(5.0)
     assert s["root_bob_m"] == pytest.approx(0.05)
     assert math.isnan(root_sway(np.zeros(0), np.zeros(0))["root_bob_m"])
+
+
+def test_report_tables_what_each_fall_was_asked():
+    from latent_controller.evaluation.report import markdown_report
+
+    goal = {"speed": 2.5, "energy": 0.0, "turn_deg": 180.0, "after_switch_s": 0.12}
+    rb = {"falls": 1, "episodes": 2, "episode_s": 20.0, "switch_s": [3.0, 5.0], "fall_rate": 0.5,
+          "per_episode": [{"fell": False, "last_goal": {**goal, "speed": 1.0}}, {"fell": True, "last_goal": goal}]}
+    text = markdown_report({"character": "humanoid", "checkpoint": "x", "seed": 0, "quick": False, "targets": {},
+                            "robustness": rb})
+    assert "| 1 | 2.5 | 180 | 0.12 |" in text and "| 0 | 1 |" not in text

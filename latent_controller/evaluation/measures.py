@@ -163,15 +163,10 @@ def measure_robustness(env, policy: Policy, cfg: EvalConfig, speed_max: float, s
         if progress is not None:
             progress.update(1)
     falls = sum(row["fell"] for row in rows)
-    fell_goals = [row["last_goal"] for row in rows if row["fell"]]
     return {
         "episodes": len(rows), "falls": int(falls), "fall_rate": falls / len(rows) if rows else float("nan"),
         "episode_s": cfg.robust_episode_s, "switch_s": list(cfg.robust_switch_s), "speed_max": speed_max,
         "hand_weight_fraction": hand_steps / steps_total if steps_total else float("nan"),
-        # what the falls were asked: their goals' speed and turn, and how long after the switch they fell
-        "falls_goal_speed": [g["speed"] for g in fell_goals],
-        "falls_goal_turn_deg": [g["turn_deg"] for g in fell_goals],
-        "falls_after_switch_s": [g["after_switch_s"] for g in fell_goals],
         "per_episode": rows,
     }
 

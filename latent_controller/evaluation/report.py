@@ -65,10 +65,10 @@ def markdown_report(m: dict) -> str:
     if rb:
         L += ["", "## Robustness", "", f"{rb['falls']} falls in {rb['episodes']} episodes of {rb['episode_s']} s with random goals "
               f"switched every {rb['switch_s'][0]:g}-{rb['switch_s'][1]:g} s: fall rate {_fmt(rb['fall_rate'])}"]
-        if rb.get("falls_goal_speed"):
-            L += ["", "| fall | goal speed (m/s) | goal turn (deg) | fell after the switch (s) |", "|---|---|---|---|"]
-            for i, row in enumerate(zip(rb["falls_goal_speed"], rb["falls_goal_turn_deg"], rb["falls_after_switch_s"])):
-                L.append(f"| {i + 1} | {_fmt(row[0])} | {_fmt(row[1], 0)} | {_fmt(row[2], 2)} |")
+        fell = [(i, row["last_goal"]) for i, row in enumerate(rb["per_episode"]) if row["fell"] and "last_goal" in row]
+        if fell:  # what each fall was asked
+            L += ["", "| episode | goal speed (m/s) | goal turn (deg) | fell after the switch (s) |", "|---|---|---|---|"]
+            L += [f"| {i} | {_fmt(g['speed'])} | {_fmt(g['turn_deg'], 1)} | {_fmt(g['after_switch_s'], 2)} |" for i, g in fell]
     eg = m.get("energy_gait")
     if eg:
         L += ["", "## Energy and gait", "", f"energy goals (low, high): {eg['energy_levels']} W/kg; measured over the last {eg['window_s']} s", "",
