@@ -122,7 +122,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     env = gym.make(env_id(ctrl.character), random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
-    out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0)),
+    out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "seed": seed, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0)),
                            "max_goal_turn": float(getattr(ctrl, "max_goal_turn", 0.0))}
     try:
         for name in names:

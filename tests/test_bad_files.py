@@ -274,6 +274,15 @@ def test_milestones_checkpoint(real, tmp_path, capsys, kind):
 
 
 @pytest.mark.parametrize("kind", ["text", "truncated"])
+def test_snapshot_sweep_checkpoint(real, tmp_path, capsys, kind):
+    from latent_controller.snapshot_sweep import main
+
+    p = make_bad(real, tmp_path / "run" / "snapshots", kind, name="controller-000010.pt")
+    expect_exit(capsys, main, p, kind, [str(tmp_path / "run"), "--episodes", "1"])
+    assert not (p.parent / "controller-000010-ms.json").exists()
+
+
+@pytest.mark.parametrize("kind", ["text", "truncated"])
 def test_sample_checkpoint(real, tmp_path, capsys, kind):
     from latent_controller.sample import main
 
