@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from latent_controller.evaluation.measures import _spread
+from latent_controller.evaluation.measures import spread
 from latent_controller.milestones import m2_episodes
 
 COLUMNS = (  # key, header, digits
@@ -32,7 +32,7 @@ COLUMNS = (  # key, header, digits
 
 
 def _mean(values: list) -> float:
-    return _spread([float(x) for x in values if x is not None])["mean"]
+    return spread([float(x) for x in values if x is not None])["mean"]
 
 
 def run_measures(run_dir: Path) -> dict[str, Any]:
@@ -77,8 +77,8 @@ def cell(row: dict[str, Any], key: str, digits: int) -> str:
     return f"{row[key]} / {of}" if of is not None else fmt(row[key], digits)
 
 
-def spread(values: Sequence[float], digits: int) -> str:
-    s = _spread([float(x) for x in values])
+def mean_range(values: Sequence[float], digits: int) -> str:
+    s = spread([float(x) for x in values])
     if not math.isfinite(s["mean"]):
         return "–"
     return fmt(s["mean"], digits) if s["min"] == s["max"] else f"{fmt(s['mean'], digits)} ({fmt(s['min'], digits)}–{fmt(s['max'], digits)})"
@@ -94,7 +94,7 @@ def table(runs: list[tuple[str, str, dict[str, Any]]]) -> str:
     lines += ["", "| arm | runs | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
     for arm in dict.fromkeys(a for a, _, _ in runs):
         rs = [r for a, _, r in runs if a == arm]
-        lines.append(f"| {arm} | {len(rs)} | " + " | ".join(spread([r[k] for r in rs], d) for k, _, d in COLUMNS) + " |")
+        lines.append(f"| {arm} | {len(rs)} | " + " | ".join(mean_range([r[k] for r in rs], d) for k, _, d in COLUMNS) + " |")
     return "\n".join(lines)
 
 

@@ -249,7 +249,7 @@ def measure_energy_gait(env, policy: Policy, cfg: EvalConfig, seed: int = 0, pro
             "energy_monotone": monotone, "_traces": traces}
 
 
-def _spread(values: Sequence[float]) -> dict[str, float]:
+def spread(values: Sequence[float]) -> dict[str, float]:
     """Mean, min and max of the finite ``values`` (NaN when there are none)."""
     v = [x for x in values if math.isfinite(x)]
     return {"mean": float(np.mean(v)), "min": float(np.min(v)), "max": float(np.max(v))} if v else \
@@ -322,7 +322,7 @@ def measure_posture(env, policy: Policy, cfg: EvalConfig, conditions: dict[str, 
         for v in cfg.posture_speeds:
             eps = [x for x in rows if x["condition"] == name and x["speed_goal"] == float(v)]
             up = [x for x in eps if not x["fell"] and not x["fell_rest_goal"]]
-            stat = lambda key: _spread([x[key] for x in up])  # noqa: E731
+            stat = lambda key: spread([x[key] for x in up])  # noqa: E731
             summary.append({"condition": name, "speed_goal": float(v), "episodes": len(eps),
                             "falls": int(sum(x["fell"] for x in eps)),
                             "falls_rest_goal": int(sum(x["fell_rest_goal"] for x in eps)),
