@@ -12,7 +12,7 @@ with the best in-MuJoCo probe score so far; probes run every ``probe.every_minut
 ``logging.save_best_state`` also ``OUT/best_state.pt``, the training state at that point, for
 ``--resume-from``; the last ``logging.keep_best`` of both also as ``best-ITER.pt`` and
 ``best_state-ITER.pt``; with ``logging.snapshot_every_minutes`` > 0 also ``OUT/snapshots/controller-ITER.pt``
-and ``state-ITER.pt`` that often), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
+and ``state-ITER.pt`` that often and at the end), ``OUT/config.yaml``, ``OUT/metrics.jsonl`` and ``OUT/metrics.csv`` (one row per
 iteration) and TensorBoard logs under ``OUT/tb``. SIGTERM or Ctrl-C saves and exits cleanly.
 ``LatentController.load("OUT/latest.pt")`` loads the online controller; ``OUT/controller.pt`` the judged one.
 """
@@ -326,6 +326,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         reason = "interrupted"
     finally:
         save_latest(out, trainer)
+        if snapshot_every > 0 and trainer.iteration > start_iter:  # the end is a candidate like the others
+            snapshot(out, trainer.iteration)
         log.close()
         if bar is not None:
             bar.close()

@@ -454,3 +454,14 @@ def test_snapshots_keep_the_judged_controller_and_its_state(tmp_path):
     assert summary["iteration"] == 2 and summary["iterations"] == 1
     run(tmp_path / "off", "--iterations", "1")  # the default: no snapshots
     assert not (tmp_path / "off" / "snapshots").exists()
+
+
+def test_a_run_with_snapshots_on_keeps_its_end_as_one(tmp_path):
+    out = tmp_path / "run"
+    run(out, "--iterations", "2", "--set", "logging.snapshot_every_minutes=60")  # no period passes: only the end
+    assert sorted(p.name for p in (out / "snapshots").iterdir()) == ["controller-000002.pt", "state-000002.pt"]
+    end = torch.load(out / "snapshots" / "controller-000002.pt", weights_only=True)
+    assert end["iteration"] == 2
+    judged = torch.load(out / "controller.pt", weights_only=True)
+    assert end["networks"].keys() == judged["networks"].keys()
+    assert all(torch.equal(end["networks"][k], judged["networks"][k]) for k in judged["networks"])
