@@ -84,7 +84,9 @@ def load_env_config(character: str, overrides: Mapping[str, Any] | None = None) 
     path = config_dir() / "env" / "locomotion.yaml"
     raw = load_yaml(path)
     cfg = raw["default"]
-    block = raw.get(character) or {}
+    from freemusco_envs.characters.morphology import base_character
+
+    block = raw.get(base_character(character)) or {}  # a variant (humanoid@leg=0.9) has its character's block
     try:
         cfg = deep_merge(cfg, block)
     except ConfigError as err:

@@ -6,6 +6,8 @@ are strings, so registering loads neither MuJoCo models nor torch.
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 
 from freemusco_envs.config import config_dir, load_yaml
@@ -26,6 +28,17 @@ _DISABLE_ENV_CHECKER = True
 def env_id(character: str, task: str = "") -> str:
     """``FreeMusco/<Character><Task>-v0`` for a character name such as ``chimanoid``."""
     return f"FreeMusco/{character.capitalize()}{task}-v0"
+
+
+def make_character_env(character: str, task: str = "", **kwargs: Any):
+    """``gymnasium.make`` of the character's env id; a morphology variant (``humanoid@leg=0.9``) is the
+    id of its character with ``character=`` the variant."""
+    from freemusco_envs.characters.morphology import base_character
+
+    base = base_character(character)
+    if base != character:
+        kwargs.setdefault("character", character)
+    return gym.make(env_id(base, task), **kwargs)
 
 
 def character_names() -> list[str]:

@@ -62,6 +62,9 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         cfg = merge(cfg, _resolve(Path(path), ()))
     if overrides:
         cfg = merge(cfg, _unflatten(overrides))
+    character = cfg["env"]["character"]
+    if isinstance(character, str) and "@" in character and isinstance(cfg["env"]["kwargs"], dict):
+        cfg["env"]["kwargs"].setdefault("character", character)  # a morphology variant: the id builds its base
     validate(cfg)
     return cfg
 

@@ -40,7 +40,7 @@ import numpy as np
 
 import freemusco_envs  # noqa: F401
 from freemusco_envs.config import load_env_config
-from freemusco_envs.registration import env_id
+from freemusco_envs.registration import make_character_env
 from latent_controller import load_controller
 from latent_controller.controller import LatentController, max_goal_turn_arg
 from latent_controller.file_checks import cli_main
@@ -67,7 +67,9 @@ Task = tuple[float, float, "tuple[float, dict[str, float]] | None", bool]
 
 def walk_speeds(character: str) -> tuple[float, ...]:
     """The walk / any-direction speeds (m/s) a character's M2 asks for."""
-    return WALK_SPEEDS_BY_CHARACTER.get(character, WALK_SPEEDS)
+    from freemusco_envs.characters.morphology import base_character
+
+    return WALK_SPEEDS_BY_CHARACTER.get(base_character(character), WALK_SPEEDS)
 
 
 def tasks_for(character: str) -> dict[str, Task]:
@@ -119,7 +121,7 @@ def measure(ctrl: LatentController, episodes: int = 10, seconds: float = 10.0, s
     all_tasks = tasks_for(ctrl.character)
     names = check_tasks(tasks, ctrl.character)
     goals = check_energy_goals(energy_goals, load_env_config(ctrl.character)["goal_ranges"]["energy"])
-    env = gym.make(env_id(ctrl.character), random_initial_heading=False)
+    env = make_character_env(ctrl.character, random_initial_heading=False)
     ctrl.check_env(env)
     steps = int(round(seconds / env.unwrapped.dt))
     out: dict[str, Any] = {"episodes": episodes, "seconds": seconds, "seed": seed, "latent_noise": float(getattr(ctrl, "latent_noise", 0.0)),

@@ -55,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start the policy from this controller file (a best.pt or a shipped one) and keep the "
                         "world model, value and buffer of the run (--resume-from); the policy optimiser starts fresh "
                         "and --seed, if given, reseeds the run")
+    p.add_argument("--transfer", action="store_true",
+                   help="with --resume-from: CKPT is of another morphology of the config's character (e.g. humanoid "
+                        "into --set env.character=humanoid@leg=0.9): all but its replay buffer carries over")
     p.add_argument("--forget-best", action="store_true",
                    help="with --resume-from: start this run's best-probe bar empty, so a branch (another seed or "
                         "objective) keeps its own best-*.pt even below the score of the run it branches from")
@@ -200,6 +203,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if args.resume and args.init_controller:
         raise SystemExit("--init-controller starts a new OUT (with --resume-from or from scratch); "
                          "a run continued with --resume already holds the controller it adopted")
+    if args.transfer and not args.resume_from:
+        raise SystemExit("--transfer needs --resume-from: the checkpoint of the other morphology to start from")
     if args.forget_best and not args.resume_from:
         raise SystemExit("--forget-best needs --resume-from: a new run starts with no bar, and a run continued "
                          "with --resume keeps its own")
@@ -230,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     if args.resume or args.resume_from or args.init_controller:
         try:
             if args.resume or args.resume_from:
-                trainer.load(str(args.resume_from or ckpt))
+                trainer.load(str(args.resume_from or ckpt), transfer=bool(args.transfer))
             if args.init_controller:
                 trainer.adopt_controller(args.init_controller)
             if args.seed is not None:

@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 import freemusco_envs  # noqa: F401  (registers the env ids)
+from freemusco_envs.characters.morphology import base_character
 from freemusco_envs.goals import ENERGY_INDEX
 from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
@@ -60,13 +61,24 @@ def seed_everything(seed: int) -> None:
 
 
 def check_compatible(path: str, ctrl: LatentController, meta: Mapping[str, Any], network_config: Mapping[str, Any],
-                     what: str) -> None:
+                     what: str, transfer: bool = False) -> None:
     """Raise a ``BadFileError`` naming ``path`` when ``ctrl`` (read from it) is of another character,
-    layout or network than a run of ``meta`` and ``network_config``; ``what`` the run wanted of it."""
+    layout or network than a run of ``meta`` and ``network_config``; ``what`` the run wanted of it.
+    ``transfer``: a morphology variant of the same character (``humanoid`` → ``humanoid@leg=0.9``, the
+    same layout) is accepted."""
+    theirs_c, ours_c = str(ctrl.meta.get("character")), str(meta.get("character"))
+    same_base = base_character(theirs_c) == base_character(ours_c)
+    if transfer and not same_base:
+        raise BadFileError(path, f"cannot {what} across morphologies: it is of '{theirs_c}', not a variant of "
+                                 f"this run's '{base_character(ours_c)}'")
     for key in ("character", "spec_hash", "layout", "state_dim", "goal_dim", "action_dim"):
+        if transfer and key in ("character", "spec_hash"):
+            continue
         if ctrl.meta.get(key) != meta.get(key):
+            hint = (" (a morphology variant of the same character: --transfer resumes across)"
+                    if key in ("character", "spec_hash") and same_base and theirs_c != ours_c else "")
             raise BadFileError(path, f"cannot {what}: its {key} is {ctrl.meta.get(key)!r}, "
-                                     f"this run's env has {meta.get(key)!r}")
+                                     f"this run's env has {meta.get(key)!r}{hint}")
     # sigma (the sampling noise) is no part of the networks: a run may change it on resume
     theirs, ours = ({k: v for k, v in c.items() if k != "sigma"} for c in (ctrl.network_config, network_config))
     if theirs != ours:
@@ -550,13 +562,16 @@ class Trainer:
         """Controller checkpoint plus everything needed to resume (atomic write)."""
         self.controller.save(path, extra={"training": self.training_state()})
 
-    def load(self, path: str) -> None:
+    def load(self, path: str, transfer: bool = False) -> None:
         """Resume from a checkpoint written by :meth:`save`. The replay buffer is restored when the
         checkpoint has one (``logging.save_buffer``), else it starts empty and is refilled by
-        ``collection.warmup_steps``; the envs restart from reset."""
+        ``collection.warmup_steps``; the envs restart from reset. ``transfer``: the checkpoint is of
+        another morphology of this run's character (``humanoid`` → ``humanoid@leg=0.9``): everything
+        but its buffer (the other body's transitions) carries over, and the best probe is forgotten."""
         # a bad file (text, truncated, another format version, no training state): one BadFileError line
         data, ctrl = LatentController.read_checkpoint(path, training=True, map_location=self.device)  # data on the CPU
-        check_compatible(path, ctrl, self.meta, self.controller.network_config, "resume from it")
+        check_compatible(path, ctrl, self.meta, self.controller.network_config, "resume from it", transfer=transfer)
+        transfer = transfer and ctrl.meta.get("spec_hash") != self.meta.get("spec_hash")
         tr = data["training"]
         version = tr.get("format_version", 1)
         if not isinstance(version, int) or version > TRAIN_FORMAT_VERSION:  # written by newer code; older ones load as before
@@ -595,7 +610,11 @@ class Trainer:
         random.setstate(rng["python"])
         if self.device.type == "cuda" and rng.get("cuda"):
             torch.cuda.set_rng_state_all(rng["cuda"])
-        buf = tr.get("buffer")
+        buf = None if transfer else tr.get("buffer")
+        if transfer:
+            self.forget_best_probe(f"transfer {ctrl.meta.get('character')} -> {self.meta.get('character')}")
+            print(f"transfer {ctrl.meta.get('character')} -> {self.meta.get('character')}: the buffer is refilled "
+                  f"by {self.config['collection']['warmup_steps']} warm-up steps")
         if buf is not None and buf["sim_state"].shape[1:] == self.buffer.sim_state.shape[1:] \
                 and buf["sim_state"].shape[0] <= self.buffer.capacity:
             self.buffer.load_state_dict({k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in tr["buffer"].items()})

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from freemusco_envs.characters.morphology import base_character
 from freemusco_envs.config import ConfigError, config_dir, deep_merge, load_yaml
 from freemusco_envs.locomotion import LocomotionEnv
 from freemusco_envs.observation import heading
@@ -31,7 +32,8 @@ def load_task_config(task: str, character: str, overrides: Mapping[str, Any] | N
     path = config_dir() / "tasks" / f"{task}.yaml"
     raw = load_yaml(path)
     cfg = raw["default"]
-    for label, block in ((f"{path.name}, block '{character}'", raw.get(character) or {}), ("env kwargs", overrides or {})):
+    base = base_character(character)  # a variant (humanoid@leg=0.9) has its character's block
+    for label, block in ((f"{path.name}, block '{base}'", raw.get(base) or {}), ("env kwargs", overrides or {})):
         try:
             cfg = deep_merge(cfg, block, free_form={"locomotion"})
         except ConfigError as err:

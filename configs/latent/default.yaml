@@ -4,7 +4,8 @@
 
 env:
   id: FreeMusco/Humanoid-v0
-  character: humanoid        # must match env.unwrapped.character_name
+  character: humanoid        # must match env.unwrapped.character_name; a morphology variant (humanoid@leg=0.9)
+                             # is passed to the id as kwargs.character
   kwargs:                    # passed to gymnasium.make (free-form)
     fall_height_fraction: 0.8  # collection ends an episode once the root is 20 % low for 3 steps, so
     fall_patience: 3           # the buffer holds recoverable states, not 10 steps of lying down

@@ -720,10 +720,13 @@ def list_characters() -> list[str]:
 
 
 def load_character(name_or_path: str | os.PathLike | CharacterSpec) -> CharacterSpec:
-    """Load a character by name (``configs/characters/<name>.yaml``) or from a YAML path."""
+    """Load a character by name (``configs/characters/<name>.yaml``) or from a YAML path; either may
+    end in a morphology variant, ``humanoid@leg=0.9`` (:mod:`.morphology`)."""
     if isinstance(name_or_path, CharacterSpec):
         return name_or_path
-    s = str(name_or_path)
+    s, variant = str(name_or_path), ""
+    if "@" in s:
+        s, variant = s.split("@", 1)
     p = Path(s)
     if not (s.endswith((".yaml", ".yml")) or os.sep in s or p.is_file()):
         p = config_dir() / f"{s}.yaml"
@@ -736,4 +739,9 @@ def load_character(name_or_path: str | os.PathLike | CharacterSpec) -> Character
         raw = yaml.safe_load(p.read_text())
     except yaml.YAMLError as e:
         raise MorphologyError(f"{p.name}: invalid YAML: {e}") from None
+    if variant:
+        from .morphology import load_variant  # it builds MuJoCo models: imported only for variants
+
+        name = raw.get("name") if isinstance(raw, dict) else None
+        return load_variant(f"{name or p.stem}@{variant}", raw, p)
     return parse_character(raw, p)

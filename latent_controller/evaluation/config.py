@@ -67,7 +67,9 @@ class EvalConfig:
 
 def default_speeds(character: str, speed_max: float = float("inf")) -> tuple[float, ...]:
     """0.5, 1.0, ..., 3.0 m/s, and up to 4.5 for the ostrich, capped at the goal range."""
-    top = 4.5 if character == "ostrich" else 3.0
+    from freemusco_envs.characters.morphology import base_character
+
+    top = 4.5 if base_character(character) == "ostrich" else 3.0
     return tuple(v for v in np.round(np.arange(0.5, top + 1e-9, 0.5), 3).tolist() if v <= speed_max + 1e-9)
 
 
@@ -77,7 +79,9 @@ def posture_conditions(character: str, path: str | Path | None = None) -> dict[s
     from freemusco_envs.config import ConfigError, config_dir, load_yaml
 
     path = Path(path) if path is not None else config_dir() / "evaluation" / "postures.yaml"
-    data = load_yaml(path).get(character) or {}
+    from freemusco_envs.characters.morphology import base_character
+
+    data = load_yaml(path).get(base_character(character)) or {}
     out: dict[str, dict[str, float]] = {}
     for name, joints in data.items():
         if not isinstance(joints, dict) or not joints:

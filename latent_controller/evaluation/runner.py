@@ -18,13 +18,11 @@ Decode = Callable[[np.ndarray, np.ndarray], Any]
 
 def make_env(character: str, **kwargs: Any):
     """The registered locomotion env with a fixed initial heading (kwargs go to gymnasium.make)."""
-    import gymnasium as gym
-
     import freemusco_envs  # noqa: F401  (registers the ids)
-    from freemusco_envs.registration import env_id
+    from freemusco_envs.registration import make_character_env
 
     kwargs.setdefault("random_initial_heading", False)
-    return gym.make(env_id(character), **kwargs)
+    return make_character_env(character, **kwargs)
 
 
 def to_action(a: Any, n: int) -> np.ndarray:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+from freemusco_envs.characters.morphology import base_character
 from latent_controller import gait
 
 
@@ -54,7 +55,7 @@ def targets(character: str, m: dict) -> dict[str, dict]:
         by = {(c["speed_goal"], c["energy_level"]): c for c in conds}
         # gait targets count only for conditions the character got through without falling
         upright = lambda cs: all(not c["fell"] for c in cs)  # noqa: E731
-        if character == "humanoid":
+        if base_character(character) == "humanoid":
             hw = max(c["gait"]["hand_weight_fraction"] for c in conds)
             if rb and _finite(rb.get("hand_weight_fraction")):
                 hw = max(hw, rb["hand_weight_fraction"])
@@ -73,7 +74,7 @@ def targets(character: str, m: dict) -> dict[str, dict]:
                 v = slow["gait"]["flight_fraction"]
                 out["no_flight_walk_low_energy"] = _t(v, f"<= {FLIGHT_ABSENT_MAX} at 1.3 m/s, low energy",
                                                       v <= FLIGHT_ABSENT_MAX and upright([slow]))
-        if character == "chimanoid" and gait.classify_effectors(eg["effectors"])["hands"]:
+        if base_character(character) == "chimanoid" and gait.classify_effectors(eg["effectors"])["hands"]:
             lo = [c for c in conds if c["energy_level"] == "low"]
             hi = [c for c in conds if c["energy_level"] == "high"]
             vlo = min(c["gait"]["hand_weight_fraction"] for c in lo)

@@ -1,0 +1,113 @@
+"""Issue 18's morphology sweep: gait and cost measures against one morphology parameter, as a table and a plot.
+
+    python benchmarks/morphology_sweep.py --point VALUE LABEL DIR [--point ...] [--param "leg length scale"] [--plot out.png]
+
+Each DIR is laid out as for `benchmarks/ablation_table.py`: a run's `milestones.json`
+(`latent_controller.milestones --json`) and one `metrics*.json` per evaluation seed
+(`latent_controller.evaluate --sections energy_gait --seed E`), of the controller trained on the
+variant VALUE names (e.g. `humanoid@leg=0.9` for VALUE 0.9). Prints one row per run and one per
+value (mean and range over its runs); the plot has one panel per measure against VALUE, each point a
+run. Gait columns are the 1.3 m/s walk at the lowest energy goal, over the walks that stayed up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+from ablation_table import _mean, fmt, mean_range, run_measures
+
+COLUMNS = (  # key, header, digits
+    ("m2", "M2 passed", 0), ("walks", "1.3 m/s walks up", 0), ("speed", "speed at 1.3 asked (m/s)", 2),
+    ("stride_hz", "stride f (Hz)", 2), ("stride_m", "stride (m)", 2), ("duty", "duty factor", 2),
+    ("hands", "hand contact", 2), ("net_cot", "net CoT at 1.3 (J/kg/m)", 2), ("cot_low", "net CoT, energy pairs low", 2),
+)
+PANELS = ("stride_hz", "stride_m", "duty", "net_cot", "m2", "speed")
+
+
+def measures(run_dir: Path) -> dict[str, Any]:
+    """The ablation table's measures of ``run_dir`` plus the duty factor, hand contact, speed and net
+    cost of the 1.3 m/s low-energy walks."""
+    import json
+
+    out = run_measures(run_dir)
+    walks = [c for f in sorted(run_dir.glob("metrics*.json")) for c in json.loads(f.read_text())["energy_gait"]["conditions"]
+             if c["key"] == "v1.3_low" and not c["fell"]]
+    out.update(speed=_mean([c["achieved_speed"] for c in walks]),
+               duty=_mean([c["gait"]["duty_factor_mean"] for c in walks]),
+               hands=_mean([c["gait"]["hand_weight_fraction"] for c in walks]),
+               net_cot=_mean([c["net_cost_of_transport_jkgm"] for c in walks]))
+    return out
+
+
+def _cell(row: dict[str, Any], key: str, digits: int) -> str:
+    of = row.get(f"{key}_of")
+    return f"{row[key]} / {of}" if of is not None else fmt(row[key], digits)
+
+
+def table(points: list[tuple[float, str, dict[str, Any]]], param: str) -> str:
+    lines = [f"| {param} | run | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
+    for v, label, r in points:
+        lines.append(f"| {v:g} | {label} | " + " | ".join(_cell(r, k, d) for k, _, d in COLUMNS) + " |")
+    lines += ["", f"| {param} | runs | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
+    for v in sorted(dict.fromkeys(p for p, _, _ in points)):
+        rs = [r for p, _, r in points if p == v]
+        lines.append(f"| {v:g} | {len(rs)} | " + " | ".join(mean_range([r[k] for r in rs], d) for k, _, d in COLUMNS) + " |")
+    return "\n".join(lines)
+
+
+def plot(points: list[tuple[float, str, dict[str, Any]]], param: str, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    heads = {k: h for k, h, _ in COLUMNS}
+    values = sorted(dict.fromkeys(p for p, _, _ in points))
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    for ax, key in zip(axes.flat, PANELS):
+        ax.scatter([p for p, _, _ in points], [r[key] for _, _, r in points], s=36, zorder=3)
+        means = []
+        for v in values:
+            finite = [r[key] for p, _, r in points if p == v and math.isfinite(r[key])]
+            means.append(sum(finite) / len(finite) if finite else math.nan)
+        ax.plot(values, means, color="k", lw=1)
+        ax.set_xlabel(param)
+        ax.set_title(heads[key] + (" (of 80)" if key == "m2" else ""), fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Morphology sweep: each point a training seed, the line their mean ({param})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> str:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p.add_argument("--point", nargs=3, action="append", metavar=("VALUE", "LABEL", "DIR"), required=True,
+                   help="the parameter's value, a run label and the folder with its milestones.json and metrics*.json")
+    p.add_argument("--param", default="leg length scale", help="the swept parameter's name (axis label)")
+    p.add_argument("--plot", type=Path, help="also write this PNG")
+    args = p.parse_args(argv)
+    points = []
+    for value, label, d in args.point:
+        try:
+            v = float(value)
+        except ValueError:
+            p.error(f"--point: VALUE must be a number, got {value!r}")
+        folder = Path(d)
+        if not (folder / "milestones.json").is_file() or not any(folder.glob("metrics*.json")):
+            p.error(f"{folder}: needs milestones.json and at least one metrics*.json")
+        points.append((v, label, measures(folder)))
+    text = table(points, args.param)
+    print(text)
+    if args.plot:
+        plot(points, args.param, args.plot)
+        print(f"wrote {args.plot}")
+    return text
+
+
+if __name__ == "__main__":
+    main()
