@@ -1,6 +1,6 @@
 """Issue 18's morphology sweep: gait and cost measures against one morphology parameter, as a table and a plot.
 
-    python benchmarks/morphology_sweep.py --point VALUE LABEL DIR [--point ...] [--param "leg length scale"] [--plot out.png]
+    python benchmarks/morphology_sweep.py --point VALUE LABEL DIR [--point ...] [--reference LABEL DIR] [--param "leg length scale"] [--plot out.png]
 
 Each DIR is laid out as for `benchmarks/ablation_table.py`: a run's `milestones.json`
 (`latent_controller.milestones --json`) and one `metrics*.json` per evaluation seed
@@ -8,6 +8,8 @@ Each DIR is laid out as for `benchmarks/ablation_table.py`: a run's `milestones.
 variant VALUE names (e.g. `humanoid@leg=0.9` for VALUE 0.9). Prints one row per run and one per
 value (mean and range over its runs); the plot has one panel per measure against VALUE, each point a
 run. Gait columns are the 1.3 m/s walk at the lowest energy goal, over the walks that stayed up.
+A ``--reference`` (e.g. the controller the variants were transferred from, on its own body) is a row
+of its own and a dashed line in every panel, outside the per-value means.
 """
 
 from __future__ import annotations
@@ -47,8 +49,11 @@ def _cell(row: dict[str, Any], key: str, digits: int) -> str:
     return f"{row[key]} / {of}" if of is not None else fmt(row[key], digits)
 
 
-def table(points: list[tuple[float, str, dict[str, Any]]], param: str) -> str:
+def table(points: list[tuple[float, str, dict[str, Any]]], param: str,
+          references: Sequence[tuple[str, dict[str, Any]]] = ()) -> str:
     lines = [f"| {param} | run | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
+    for label, r in references:
+        lines.append(f"| reference | {label} | " + " | ".join(_cell(r, k, d) for k, _, d in COLUMNS) + " |")
     for v, label, r in points:
         lines.append(f"| {v:g} | {label} | " + " | ".join(_cell(r, k, d) for k, _, d in COLUMNS) + " |")
     lines += ["", f"| {param} | runs | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
@@ -58,7 +63,8 @@ def table(points: list[tuple[float, str, dict[str, Any]]], param: str) -> str:
     return "\n".join(lines)
 
 
-def plot(points: list[tuple[float, str, dict[str, Any]]], param: str, path: Path) -> None:
+def plot(points: list[tuple[float, str, dict[str, Any]]], param: str, path: Path,
+         references: Sequence[tuple[str, dict[str, Any]]] = ()) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -74,6 +80,11 @@ def plot(points: list[tuple[float, str, dict[str, Any]]], param: str, path: Path
             finite = [r[key] for p, _, r in points if p == v and math.isfinite(r[key])]
             means.append(sum(finite) / len(finite) if finite else math.nan)
         ax.plot(values, means, color="k", lw=1)
+        for (label, r), color in zip(references, ("tab:gray", "tab:orange", "tab:green")):
+            if math.isfinite(r[key]):
+                ax.axhline(r[key], color=color, ls="--", lw=1, label=label)
+        if references:
+            ax.legend(fontsize=7)
         ax.set_xlabel(param)
         ax.set_title(heads[key] + (" (of 80)" if key == "m2" else ""), fontsize=9)
         ax.grid(alpha=0.3)
@@ -88,23 +99,29 @@ def main(argv: Sequence[str] | None = None) -> str:
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--point", nargs=3, action="append", metavar=("VALUE", "LABEL", "DIR"), required=True,
                    help="the parameter's value, a run label and the folder with its milestones.json and metrics*.json")
+    p.add_argument("--reference", nargs=2, action="append", default=[], metavar=("LABEL", "DIR"),
+                   help="a reference run (a row and a dashed line), laid out as a point's DIR")
     p.add_argument("--param", default="leg length scale", help="the swept parameter's name (axis label)")
     p.add_argument("--plot", type=Path, help="also write this PNG")
     args = p.parse_args(argv)
+    def folder_measures(d: str, flag: str) -> dict[str, Any]:
+        folder = Path(d)
+        if not (folder / "milestones.json").is_file() or not any(folder.glob("metrics*.json")):
+            p.error(f"{flag} {folder}: needs milestones.json and at least one metrics*.json")
+        return measures(folder)
+
     points = []
     for value, label, d in args.point:
         try:
             v = float(value)
         except ValueError:
             p.error(f"--point: VALUE must be a number, got {value!r}")
-        folder = Path(d)
-        if not (folder / "milestones.json").is_file() or not any(folder.glob("metrics*.json")):
-            p.error(f"{folder}: needs milestones.json and at least one metrics*.json")
-        points.append((v, label, measures(folder)))
-    text = table(points, args.param)
+        points.append((v, label, folder_measures(d, "--point")))
+    references = [(label, folder_measures(d, "--reference")) for label, d in args.reference]
+    text = table(points, args.param, references)
     print(text)
     if args.plot:
-        plot(points, args.param, args.plot)
+        plot(points, args.param, args.plot, references)
         print(f"wrote {args.plot}")
     return text
 

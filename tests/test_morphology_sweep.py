@@ -1,0 +1,47 @@
+"""benchmarks/morphology_sweep.py on the shipped humanoid's own evaluation files (docs/)."""
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import morphology_sweep  # noqa: E402
+
+
+def _run_dir(tmp_path: Path, name: str) -> Path:
+    d = tmp_path / name
+    d.mkdir()
+    shutil.copy(ROOT / "docs/img/milestones-humanoid.json", d / "milestones.json")
+    shutil.copy(ROOT / "docs/data/gait/s0-7191.json", d / "metrics-e0.json")
+    shutil.copy(ROOT / "docs/data/gait/s0-7191-e1.json", d / "metrics-e1.json")
+    return d
+
+
+def test_points_per_value_and_a_reference_row_and_line(tmp_path):
+    a, b, ref = (_run_dir(tmp_path, n) for n in ("a", "b", "ref"))
+    out = tmp_path / "sweep.png"
+    text = morphology_sweep.main(["--point", "0.9", "s0", str(a), "--point", "0.9", "s1", str(b),
+                                  "--reference", "7191 (start)", str(ref), "--plot", str(out)])
+    lines = text.splitlines()
+    assert lines[2].startswith("| reference | 7191 (start) | 79 / 80 |")
+    assert lines[3].startswith("| 0.9 | s0 | 79 / 80 |") and lines[4].startswith("| 0.9 | s1 |")
+    # the per-value table: the reference is not one of the value's runs
+    assert any(line.startswith("| 0.9 | 2 | 79 |") for line in lines)
+    assert not any(line.startswith("| reference |") for line in lines[lines.index(""):])
+    assert out.stat().st_size > 10_000
+
+
+def test_a_folder_without_its_files_is_named(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(SystemExit) as e:
+        morphology_sweep.main(["--point", "1.1", "s0", str(_run_dir(tmp_path, "a")), "--reference", "start", str(empty)])
+    assert e.value.code == 2
+    assert f"--reference {empty}: needs milestones.json" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        morphology_sweep.main(["--point", "long", "s0", str(empty)])
+    assert "VALUE must be a number, got 'long'" in capsys.readouterr().err
