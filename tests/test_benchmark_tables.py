@@ -1,4 +1,4 @@
-"""benchmarks/morphology_sweep.py on the shipped humanoid's own evaluation files (docs/)."""
+"""The comparison tables of benchmarks/ (morphology_sweep.py, posture_table.py) on evaluation files shipped in docs/."""
 
 import shutil
 import sys
@@ -10,6 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import morphology_sweep  # noqa: E402
+import posture_table  # noqa: E402
 
 
 def _run_dir(tmp_path: Path, name: str) -> Path:
@@ -45,3 +46,28 @@ def test_a_folder_without_its_files_is_named(tmp_path, capsys):
     with pytest.raises(SystemExit):
         morphology_sweep.main(["--point", "long", "s0", str(empty)])
     assert "VALUE must be a number, got 'long'" in capsys.readouterr().err
+
+
+POSTURE = [str(ROOT / f"docs/data/posture/humanoid-5028-e{e}.json") for e in (0, 1)]
+
+
+def test_posture_table_pools_episodes_over_evaluation_seeds(tmp_path):
+    out = tmp_path / "posture.png"
+    text = posture_table.main(["--run", "5028", *POSTURE, "--run", "5028 e0", POSTURE[0], "--plot", str(out)])
+    lines = text.splitlines()
+    assert len(lines) == 2 + 2 * 6  # 3 postures x 2 speed goals per run
+    # docs/comparisons.md's table of these files: 4 episodes, one crouch stand fell, its response range
+    assert lines[2].startswith("| 5028 | crouch | 0 |") and "(-0.27 … -0.03)" in lines[2] and lines[2].endswith("| 1 / 0 of 4 |")
+    assert lines[7].startswith("| 5028 | bent_elbows | 1 |") and lines[7].endswith("| 2 / 0 of 4 |")
+    assert lines[8].startswith("| 5028 e0 | crouch | 0 |") and lines[8].endswith("of 2 |")
+    assert out.stat().st_size > 10_000
+
+
+def test_posture_table_names_a_file_without_posture(tmp_path, capsys):
+    other = str(ROOT / "docs/data/gait/s0-7191.json")  # an evaluation of other sections
+    with pytest.raises(SystemExit) as e:
+        posture_table.main(["--run", "7191", other])
+    assert f"{other}: no posture section" in str(e.value)
+    with pytest.raises(SystemExit) as e:
+        posture_table.main(["--run", "7191", str(tmp_path / "missing.json")])
+    assert e.value.code == 2 and "no such file" in capsys.readouterr().err
