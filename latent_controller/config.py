@@ -13,6 +13,8 @@ from typing import Any, Mapping
 
 
 from freemusco_envs.config import ConfigError, deep_merge, load_yaml, parse_set  # noqa: F401 (parse_set: the CLIs' --set)
+from freemusco_envs.characters.morphology import parse_variant, variant_name
+from freemusco_envs.characters.spec import MorphologyError
 
 __all__ = ["ConfigError", "load_config", "parse_set", "validate"]
 
@@ -64,6 +66,11 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         cfg = merge(cfg, _unflatten(overrides))
     character = cfg["env"]["character"]
     if isinstance(character, str) and "@" in character and isinstance(cfg["env"]["kwargs"], dict):
+        try:  # the env names its variant canonically (leg=1.0 -> leg=1); the config must say the same
+            character = variant_name(*parse_variant(character))
+        except MorphologyError as e:
+            raise ConfigError(f"env.character: {e}") from None
+        cfg["env"]["character"] = character
         cfg["env"]["kwargs"].setdefault("character", character)  # a morphology variant: the id builds its base
     validate(cfg)
     return cfg

@@ -32,6 +32,15 @@ def test_names_round_trip_and_bad_names_name_the_bad_part():
         load_character("humanoid@foot_r=1.1")
 
 
+def test_a_run_config_names_its_variant_as_the_env_does():
+    from latent_controller.config import ConfigError, load_config
+
+    cfg = load_config(overrides={"env.character": "humanoid@leg=1.0"})  # the env builds 'humanoid@leg=1'
+    assert cfg["env"]["character"] == cfg["env"]["kwargs"]["character"] == "humanoid@leg=1"
+    with pytest.raises(ConfigError, match="env.character: humanoid@leg=abc: scale of 'leg' must be a number, got 'abc'"):
+        load_config(overrides={"env.character": "humanoid@leg=abc"})
+
+
 @pytest.mark.parametrize("scale", [0.8, 1.15])
 def test_leg_scale_stretches_both_legs_keeps_the_rest_and_stands_on_the_ground(scale):
     base, var = load_character("humanoid"), load_character(f"humanoid@leg={scale}")
