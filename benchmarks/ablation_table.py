@@ -12,7 +12,6 @@ lets swing.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any, Sequence
 
 from latent_controller.evaluation.measures import spread
 from latent_controller.milestones import m2_episodes
+from table_cli import emit, parser, pyplot, save
 
 COLUMNS = (  # key, header, digits
     ("m2", "M2 passed", 0), ("any", "any direction passed", 0), ("energy", "pairs cheaper at low goal", 0),
@@ -99,10 +99,7 @@ def table(runs: list[tuple[str, str, dict[str, Any]]]) -> str:
 
 
 def plot(runs: list[tuple[str, str, dict[str, Any]]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     keys = ("m2", "cot_low", "stride_hz", "stance_sym", "tilt_std", "bob_cm", "rest_err_0", "rest_err_1")
     heads = dict((k, h) for k, h, _ in COLUMNS)
@@ -119,14 +116,11 @@ def plot(runs: list[tuple[str, str, dict[str, Any]]], path: Path) -> None:
         ax.set_title(heads[key] + (" (of 80)" if key == "m2" else ""), fontsize=9)
         ax.grid(alpha=0.3)
     fig.suptitle("Per-step against averaged L_up / L_pose: each point a training seed, the bar their mean")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save(fig, path)
 
 
 def main(argv: Sequence[str] | None = None) -> str:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p = parser(__doc__)
     p.add_argument("--run", nargs=3, action="append", metavar=("ARM", "LABEL", "DIR"), required=True,
                    help="an arm name, a run label and the folder with its milestones.json and metrics.json")
     p.add_argument("--plot", type=Path, help="also write this PNG")
@@ -137,12 +131,7 @@ def main(argv: Sequence[str] | None = None) -> str:
         if not (folder / "milestones.json").is_file() or not any(folder.glob("metrics*.json")):
             p.error(f"{folder}: needs milestones.json and at least one metrics*.json")
         runs.append((arm, label, run_measures(folder)))
-    text = table(runs)
-    print(text)
-    if args.plot:
-        plot(runs, args.plot)
-        print(f"wrote {args.plot}")
-    return text
+    return emit(table(runs), args.plot, lambda path: plot(runs, path))
 
 
 if __name__ == "__main__":

@@ -14,12 +14,12 @@ of its own and a dashed line in every panel, outside the per-value means.
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 from typing import Any, Sequence
 
 from ablation_table import _mean, fmt, mean_range, run_measures
+from table_cli import emit, parser, pyplot, save
 
 COLUMNS = (  # key, header, digits
     ("m2", "M2 passed", 0), ("walks", "1.3 m/s walks up", 0), ("speed", "speed at 1.3 asked (m/s)", 2),
@@ -65,10 +65,7 @@ def table(points: list[tuple[float, str, dict[str, Any]]], param: str,
 
 def plot(points: list[tuple[float, str, dict[str, Any]]], param: str, path: Path,
          references: Sequence[tuple[str, dict[str, Any]]] = ()) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     heads = {k: h for k, h, _ in COLUMNS}
     values = sorted(dict.fromkeys(p for p, _, _ in points))
@@ -89,14 +86,11 @@ def plot(points: list[tuple[float, str, dict[str, Any]]], param: str, path: Path
         ax.set_title(heads[key] + (" (of 80)" if key == "m2" else ""), fontsize=9)
         ax.grid(alpha=0.3)
     fig.suptitle(f"Morphology sweep: each point a training seed, the line their mean ({param})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save(fig, path)
 
 
 def main(argv: Sequence[str] | None = None) -> str:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p = parser(__doc__)
     p.add_argument("--point", nargs=3, action="append", metavar=("VALUE", "LABEL", "DIR"), required=True,
                    help="the parameter's value, a run label and the folder with its milestones.json and metrics*.json")
     p.add_argument("--reference", nargs=2, action="append", default=[], metavar=("LABEL", "DIR"),
@@ -118,12 +112,7 @@ def main(argv: Sequence[str] | None = None) -> str:
             p.error(f"--point: VALUE must be a number, got {value!r}")
         points.append((v, label, folder_measures(d, "--point")))
     references = [(label, folder_measures(d, "--reference")) for label, d in args.reference]
-    text = table(points, args.param, references)
-    print(text)
-    if args.plot:
-        plot(points, args.param, args.plot, references)
-        print(f"wrote {args.plot}")
-    return text
+    return emit(table(points, args.param, references), args.plot, lambda path: plot(points, args.param, path, references))
 
 
 if __name__ == "__main__":

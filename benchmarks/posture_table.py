@@ -11,13 +11,13 @@ episodes that stayed up, the speed reached, and the falls. The plot shows each e
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
 from typing import Any, Sequence
 
 from latent_controller.evaluation.measures import spread
+from table_cli import emit, parser, pyplot, save
 
 HEADER = ("| run | posture | speed goal | error asked (rad) | error, rest goal (rad) | response (mean, min–max) "
           "| speed asked / rest goal (m/s) | falls asked / rest goal |")
@@ -70,10 +70,7 @@ def table(all_rows: list[dict[str, Any]]) -> str:
 
 
 def plot(all_rows: list[dict[str, Any]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     runs = list(dict.fromkeys(r["run"] for r in all_rows))
     groups = list(dict.fromkeys((r["condition"], r["speed_goal"]) for r in all_rows))
@@ -94,14 +91,11 @@ def plot(all_rows: list[dict[str, Any]], path: Path) -> None:
     ax.set_title("Runtime target posture: each dot an episode, the bar the mean")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save(fig, path)
 
 
 def main(argv: Sequence[str] | None = None) -> str:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p = parser(__doc__)
     p.add_argument("--run", nargs="+", action="append", required=True, metavar="LABEL METRICS",
                    help="a label, then that controller's posture metrics.json files")
     p.add_argument("--plot", type=Path, help="also write this PNG")
@@ -114,12 +108,7 @@ def main(argv: Sequence[str] | None = None) -> str:
         if missing:
             p.error(f"--run {label}: no such file {missing[0]}")
         all_rows += rows(label, episodes([Path(f) for f in files]))
-    text = table(all_rows)
-    print(text)
-    if args.plot:
-        plot(all_rows, args.plot)
-        print(f"wrote {args.plot}")
-    return text
+    return emit(table(all_rows), args.plot, lambda path: plot(all_rows, path))
 
 
 if __name__ == "__main__":
