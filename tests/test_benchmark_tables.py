@@ -1,4 +1,4 @@
-"""The comparison tables of benchmarks/ (morphology_sweep.py, posture_table.py) on evaluation files shipped in docs/."""
+"""The comparison tables of benchmarks/ (ablation_table.py, morphology_sweep.py, posture_table.py) on evaluation files shipped in docs/."""
 
 import shutil
 import sys
@@ -9,6 +9,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import ablation_table  # noqa: E402
 import morphology_sweep  # noqa: E402
 import posture_table  # noqa: E402
 
@@ -71,3 +72,17 @@ def test_posture_table_names_a_file_without_posture(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         posture_table.main(["--run", "7191", str(tmp_path / "missing.json")])
     assert e.value.code == 2 and "no such file" in capsys.readouterr().err
+
+
+def test_ablation_table_rows_per_run_and_per_arm_from_the_sweeps_files(tmp_path, capsys):
+    d = ROOT / "docs/data/morphology"
+    out = tmp_path / "ablation.png"
+    text = ablation_table.main(["--run", "1.0", "s0", str(d / "leg1.0-s0"), "--run", "1.0", "s1", str(d / "leg1.0-s1"),
+                                "--run", "0.9", "s0", str(d / "leg0.9-s0"), "--plot", str(out)])
+    # docs/comparisons.md's morphology table: M2 74 and 74 at 1.0, 63 at 0.9
+    assert "| 1.0 | s0 | pass / fail / pass | 74 / 80 |" in text and "| 0.9 | s0 | pass / fail / fail | 63 / 80 |" in text
+    assert "| 1.0 | 2 | 74 | 26 (25–26) |" in text  # the per-arm table: mean (range) over its runs
+    assert out.stat().st_size > 10_000 and f"wrote {out}" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as e:
+        ablation_table.main(["--run", "x", "s0", str(tmp_path)])
+    assert e.value.code == 2
