@@ -35,11 +35,21 @@ def _mean(values: list) -> float:
     return spread([float(x) for x in values if x is not None])["mean"]
 
 
+def low_walks(evals: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The 1.3 m/s walks at the lowest energy goal that stayed up, over ``evals`` (energy_gait metrics)."""
+    return [c for m in evals for c in m["energy_gait"]["conditions"] if c["key"] == "v1.3_low" and not c["fell"]]
+
+
+def evaluations(run_dir: Path) -> list[dict[str, Any]]:
+    """A run folder's evaluations: its ``metrics*.json``, one per evaluation seed."""
+    return [json.loads(f.read_text()) for f in sorted(run_dir.glob("metrics*.json"))]
+
+
 def run_measures(run_dir: Path) -> dict[str, Any]:
     """The table's numbers for one run folder: its milestones, and the walks of every evaluation in
     it (``metrics*.json``, one per evaluation seed) averaged over those that stayed up."""
     ms = json.loads((run_dir / "milestones.json").read_text())
-    evals = [json.loads(f.read_text()) for f in sorted(run_dir.glob("metrics*.json"))]
+    evals = evaluations(run_dir)
     nan = float("nan")
     m2, m2_of = m2_episodes(ms)
     anywhere = [t for t in ms if t.startswith("any_")]
@@ -53,7 +63,7 @@ def run_measures(run_dir: Path) -> dict[str, Any]:
     for k, v in out.items():  # no pair walked: the cost reads NaN
         if v is None:
             out[k] = nan
-    walks = [c for m in evals for c in m["energy_gait"]["conditions"] if c["key"] == "v1.3_low" and not c["fell"]]
+    walks = low_walks(evals)
     out["walks"], out["walks_of"] = len(walks), len(evals)
     out.update(stride_hz=_mean([c["gait"]["stride_frequency_hz"] for c in walks]),
                stride_m=_mean([c["gait"]["stride_length_m"] for c in walks]),

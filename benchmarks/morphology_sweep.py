@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from ablation_table import _mean, fmt, mean_range, run_measures
+from ablation_table import _mean, cell, evaluations, low_walks, mean_range, run_measures
 from table_cli import emit, parser, pyplot, save
 
 COLUMNS = (  # key, header, digits
@@ -32,11 +32,8 @@ PANELS = ("stride_hz", "stride_m", "duty", "net_cot", "m2", "speed")
 def measures(run_dir: Path) -> dict[str, Any]:
     """The ablation table's measures of ``run_dir`` plus the duty factor, hand contact, speed and net
     cost of the 1.3 m/s low-energy walks."""
-    import json
-
     out = run_measures(run_dir)
-    walks = [c for f in sorted(run_dir.glob("metrics*.json")) for c in json.loads(f.read_text())["energy_gait"]["conditions"]
-             if c["key"] == "v1.3_low" and not c["fell"]]
+    walks = low_walks(evaluations(run_dir))
     out.update(speed=_mean([c["achieved_speed"] for c in walks]),
                duty=_mean([c["gait"]["duty_factor_mean"] for c in walks]),
                hands=_mean([c["gait"]["hand_weight_fraction"] for c in walks]),
@@ -44,18 +41,13 @@ def measures(run_dir: Path) -> dict[str, Any]:
     return out
 
 
-def _cell(row: dict[str, Any], key: str, digits: int) -> str:
-    of = row.get(f"{key}_of")
-    return f"{row[key]} / {of}" if of is not None else fmt(row[key], digits)
-
-
 def table(points: list[tuple[float, str, dict[str, Any]]], param: str,
           references: Sequence[tuple[str, dict[str, Any]]] = ()) -> str:
     lines = [f"| {param} | run | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
     for label, r in references:
-        lines.append(f"| reference | {label} | " + " | ".join(_cell(r, k, d) for k, _, d in COLUMNS) + " |")
+        lines.append(f"| reference | {label} | " + " | ".join(cell(r, k, d) for k, _, d in COLUMNS) + " |")
     for v, label, r in points:
-        lines.append(f"| {v:g} | {label} | " + " | ".join(_cell(r, k, d) for k, _, d in COLUMNS) + " |")
+        lines.append(f"| {v:g} | {label} | " + " | ".join(cell(r, k, d) for k, _, d in COLUMNS) + " |")
     lines += ["", f"| {param} | runs | " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * (2 + len(COLUMNS))]
     for v in sorted(dict.fromkeys(p for p, _, _ in points)):
         rs = [r for p, _, r in points if p == v]

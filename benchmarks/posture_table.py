@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from latent_controller.evaluation.measures import spread
+from ablation_table import fmt
 from table_cli import emit, parser, pyplot, save
 
 HEADER = ("| run | posture | speed goal | error asked (rad) | error, rest goal (rad) | response (mean, min–max) "
@@ -55,17 +56,13 @@ def rows(label: str, eps: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _f(s: dict[str, float], digits: int = 2) -> str:
-    return "–" if math.isnan(s["mean"]) else f"{s['mean']:.{digits}f}"
-
-
 def table(all_rows: list[dict[str, Any]]) -> str:
     lines = [HEADER, "|" + "---|" * 8]
     for r in all_rows:
         resp = r["response"]
         resp_cell = "–" if math.isnan(resp["mean"]) else f"{resp['mean']:.2f} ({resp['min']:.2f} … {resp['max']:.2f})"
-        lines.append(f"| {r['run']} | {r['condition']} | {r['speed_goal']:g} | {_f(r['error_asked'])} | {_f(r['error_rest'])} "
-                     f"| {resp_cell} | {_f(r['speed_asked'])} / {_f(r['speed_rest'])} | {r['falls']} / {r['falls_rest']} of {r['n']} |")
+        lines.append(f"| {r['run']} | {r['condition']} | {r['speed_goal']:g} | {fmt(r['error_asked']['mean'], 2)} | {fmt(r['error_rest']['mean'], 2)} "
+                     f"| {resp_cell} | {fmt(r['speed_asked']['mean'], 2)} / {fmt(r['speed_rest']['mean'], 2)} | {r['falls']} / {r['falls_rest']} of {r['n']} |")
     return "\n".join(lines)
 
 

@@ -7,21 +7,13 @@ import argparse
 from pathlib import Path
 from typing import Any, Callable
 
+from latent_controller.evaluation.plots import pyplot  # noqa: F401 (the scripts' figure backend)
+
 
 def parser(doc: str) -> argparse.ArgumentParser:
     """A parser whose description is the script's first docstring paragraph and epilog the rest."""
     head, _, rest = doc.partition("\n\n")
     return argparse.ArgumentParser(description=head, epilog=rest, formatter_class=argparse.RawDescriptionHelpFormatter)
-
-
-def pyplot() -> Any:
-    """matplotlib.pyplot on the Agg backend (no display needed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def save(fig: Any, path: Path) -> None:
