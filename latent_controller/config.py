@@ -13,7 +13,7 @@ from typing import Any, Mapping
 
 
 from freemusco_envs.config import ConfigError, deep_merge, load_yaml, parse_set  # noqa: F401 (parse_set: the CLIs' --set)
-from freemusco_envs.characters.morphology import parse_variant, variant_name
+from freemusco_envs.characters.morphology import VARIANT_SEP, canonical_name
 from freemusco_envs.characters.spec import MorphologyError
 
 __all__ = ["ConfigError", "load_config", "parse_set", "validate"]
@@ -65,9 +65,9 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
     if overrides:
         cfg = merge(cfg, _unflatten(overrides))
     character = cfg["env"]["character"]
-    if isinstance(character, str) and "@" in character and isinstance(cfg["env"]["kwargs"], dict):
-        try:  # the env names its variant canonically (leg=1.0 -> leg=1); the config must say the same
-            character = variant_name(*parse_variant(character))
+    if isinstance(character, str) and VARIANT_SEP in character and isinstance(cfg["env"]["kwargs"], dict):
+        try:  # the trainer and checkpoints compare this with the env's name, which is canonical
+            character = canonical_name(character)
         except MorphologyError as e:
             raise ConfigError(f"env.character: {e}") from None
         cfg["env"]["character"] = character

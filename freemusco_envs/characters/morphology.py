@@ -47,6 +47,11 @@ def variant_name(base: str, scales: Mapping[str, float]) -> str:
     return base + VARIANT_SEP + ",".join(f"{k}={float(v):g}" for k, v in sorted(scales.items()))
 
 
+def canonical_name(name: str) -> str:
+    """The name the env gives ``name`` (``humanoid@leg=1.0`` → ``humanoid@leg=1``); a ``MorphologyError`` if it is bad."""
+    return variant_name(*parse_variant(name))
+
+
 def parse_variant(name: str) -> tuple[str, dict[str, float]]:
     """``'humanoid@leg=0.9'`` → ``('humanoid', {'leg': 0.9})``; a clear error naming the bad part."""
     s = str(name)

@@ -13,7 +13,8 @@ import numpy as np
 from latent_controller.evaluation.targets import SPEED_ERROR_MAX
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -23,7 +24,7 @@ def _plt():
 
 
 def plot_speed_tracking(res: dict, path: Path, title: str) -> None:
-    plt = _plt()
+    plt = pyplot()
     rows = res["per_speed"]
     tgt = [r["target"] for r in rows]
     fig, ax = plt.subplots(figsize=(4.5, 4))
@@ -45,7 +46,7 @@ def plot_speed_tracking(res: dict, path: Path, title: str) -> None:
 
 
 def plot_direction(res: dict, path: Path, title: str) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for key, tr in res["traces"].items():
         t = np.arange(len(tr["facing"])) * tr["dt"]
@@ -61,7 +62,7 @@ def plot_direction(res: dict, path: Path, title: str) -> None:
 
 
 def plot_gait_diagram(contacts: np.ndarray, names: Sequence[str], dt: float, path: Path, title: str) -> None:
-    plt = _plt()
+    plt = pyplot()
     c = np.asarray(contacts, bool)
     fig, ax = plt.subplots(figsize=(6, 0.5 + 0.4 * max(len(names), 1)))
     for k, n in enumerate(names):
@@ -82,7 +83,7 @@ def plot_gait_diagram(contacts: np.ndarray, names: Sequence[str], dt: float, pat
 
 
 def plot_energy(res: dict, path: Path, title: str) -> None:
-    plt = _plt()
+    plt = pyplot()
     conds = res["conditions"]
     x = np.arange(len(conds))
     fig, axes = plt.subplots(1, 2, figsize=(7, 3))
@@ -101,7 +102,7 @@ def plot_energy(res: dict, path: Path, title: str) -> None:
 def plot_posture(res: dict, path: Path, title: str) -> None:
     """Per condition, the targeted joints' held angles with the rest-pose goal and with the
     target asked, at each speed (mean over the episodes that stayed up), against the target."""
-    plt = _plt()
+    plt = pyplot()
     names = list(res["conditions"])
     speeds = res["speeds"]
     fig, axes = plt.subplots(1, max(len(names), 1), figsize=(3.4 * max(len(names), 1), 3.2), squeeze=False)
