@@ -31,7 +31,8 @@ COLUMNS = (  # key, header, digits
 )
 
 
-def _mean(values: list) -> float:
+def mean(values: list) -> float:
+    """Mean of the values that are not None."""
     return spread([float(x) for x in values if x is not None])["mean"]
 
 
@@ -65,13 +66,13 @@ def run_measures(run_dir: Path) -> dict[str, Any]:
             out[k] = nan
     walks = low_walks(evals)
     out["walks"], out["walks_of"] = len(walks), len(evals)
-    out.update(stride_hz=_mean([c["gait"]["stride_frequency_hz"] for c in walks]),
-               stride_m=_mean([c["gait"]["stride_length_m"] for c in walks]),
-               stance_sym=_mean([c["gait"]["stance_symmetry"] for c in walks]),
-               tilt=_mean([c.get("root_tilt_deg") for c in walks]), tilt_std=_mean([c.get("root_tilt_std_deg") for c in walks]),
-               bob_cm=100.0 * _mean([c.get("root_bob_m") for c in walks]))
+    out.update(stride_hz=mean([c["gait"]["stride_frequency_hz"] for c in walks]),
+               stride_m=mean([c["gait"]["stride_length_m"] for c in walks]),
+               stance_sym=mean([c["gait"]["stance_symmetry"] for c in walks]),
+               tilt=mean([c.get("root_tilt_deg") for c in walks]), tilt_std=mean([c.get("root_tilt_std_deg") for c in walks]),
+               bob_cm=100.0 * mean([c.get("root_bob_m") for c in walks]))
     for speed, key in ((0.0, "rest_err_0"), (1.0, "rest_err_1")):
-        out[key] = _mean([s["error_rest_goal_rad"]["mean"] for m in evals for s in (m.get("posture") or {}).get("summary", [])
+        out[key] = mean([s["error_rest_goal_rad"]["mean"] for m in evals for s in (m.get("posture") or {}).get("summary", [])
                           if s["speed_goal"] == speed])
     return out
 

@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from ablation_table import _mean, cell, evaluations, low_walks, mean_range, run_measures
+from ablation_table import cell, evaluations, low_walks, mean, mean_range, run_measures
 from table_cli import emit, parser, pyplot, save
 
 COLUMNS = (  # key, header, digits
@@ -34,10 +34,10 @@ def measures(run_dir: Path) -> dict[str, Any]:
     cost of the 1.3 m/s low-energy walks."""
     out = run_measures(run_dir)
     walks = low_walks(evaluations(run_dir))
-    out.update(speed=_mean([c["achieved_speed"] for c in walks]),
-               duty=_mean([c["gait"]["duty_factor_mean"] for c in walks]),
-               hands=_mean([c["gait"]["hand_weight_fraction"] for c in walks]),
-               net_cot=_mean([c["net_cost_of_transport_jkgm"] for c in walks]))
+    out.update(speed=mean([c["achieved_speed"] for c in walks]),
+               duty=mean([c["gait"]["duty_factor_mean"] for c in walks]),
+               hands=mean([c["gait"]["hand_weight_fraction"] for c in walks]),
+               net_cot=mean([c["net_cost_of_transport_jkgm"] for c in walks]))
     return out
 
 

@@ -21,11 +21,11 @@ import json
 import math
 from pathlib import Path
 
-import matplotlib
 import yaml
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from latent_controller.evaluation.plots import pyplot
+
+plt = pyplot()
 
 
 def probe_rows(run: Path) -> list[dict]:

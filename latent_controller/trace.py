@@ -23,6 +23,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from latent_controller.evaluation.plots import pyplot
 from latent_controller.file_checks import cli_main
 
 SINK = 0.85  # root height as a share of the start height
@@ -76,10 +77,7 @@ def print_episode(seed: int, ep: dict[str, Any], dt: float, every: float) -> Non
 
 
 def plot(episodes: dict[int, dict[str, Any]], dt: float, goal: dict[str, float], path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     panels = [("height", "root height (m)"), ("along", "velocity along goal (m/s)"), ("up", "trunk up"),
               ("energy", "metabolic rate (W/kg)")]

@@ -11,14 +11,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from latent_controller.evaluation.plots import pyplot
+
 
 def plot_trajectories(task: str, result: Mapping[str, Any], path: str | os.PathLike, max_episodes: int = 3) -> Path:
     """Top-view PNG: root trajectories with the targets (navigate: green reached, red failed) or the
     ribbon path (ribbon)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -117,10 +116,7 @@ def plot_learning_curves(runs: Mapping[str, str | os.PathLike], path: str | os.P
     """PNG of PPO runs side by side against env steps: the task's success per episode (navigate:
     share of targets reached; ribbon: lap fraction) and the return, as a moving average over
     ``window`` episodes, and PPO's approx. KL and clip fraction per update."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -26,6 +26,7 @@ import numpy as np
 
 from latent_controller.evaluation.cmaes import CMAES
 from latent_controller.evaluation.measures import settled_walk
+from latent_controller.evaluation.plots import pyplot
 from latent_controller.evaluation.runner import Policy, Runner, wrap_angle
 
 PENALTY = 1000.0  # added to the value of a candidate that fell or missed the speed
@@ -205,10 +206,7 @@ def search(env: Any, policy: Policy, speed: float, space: SearchSpace, generatio
 def plot_search(results: Sequence[dict[str, Any]], path: str | Path) -> Path:
     """PNG: per speed, the best and median valid net cost of transport per generation against the
     rest pose's, and the best goal's variables against the rest pose's (as a share of each bound)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     if not results:
         raise ValueError("plot_search needs at least one search result")
