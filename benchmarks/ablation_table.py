@@ -46,11 +46,11 @@ def evaluations(run_dir: Path) -> list[dict[str, Any]]:
     return [json.loads(f.read_text()) for f in sorted(run_dir.glob("metrics*.json"))]
 
 
-def run_measures(run_dir: Path) -> dict[str, Any]:
+def run_measures(run_dir: Path, evals: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """The table's numbers for one run folder: its milestones, and the walks of every evaluation in
-    it (``metrics*.json``, one per evaluation seed) averaged over those that stayed up."""
+    it (``metrics*.json``, one per evaluation seed; or ``evals``, already read) averaged over those that stayed up."""
     ms = json.loads((run_dir / "milestones.json").read_text())
-    evals = evaluations(run_dir)
+    evals = evaluations(run_dir) if evals is None else evals
     nan = float("nan")
     m2, m2_of = m2_episodes(ms)
     anywhere = [t for t in ms if t.startswith("any_")]

@@ -32,8 +32,9 @@ PANELS = ("stride_hz", "stride_m", "duty", "net_cot", "m2", "speed")
 def measures(run_dir: Path) -> dict[str, Any]:
     """The ablation table's measures of ``run_dir`` plus the duty factor, hand contact, speed and net
     cost of the 1.3 m/s low-energy walks."""
-    out = run_measures(run_dir)
-    walks = low_walks(evaluations(run_dir))
+    evals = evaluations(run_dir)
+    out = run_measures(run_dir, evals)
+    walks = low_walks(evals)
     out.update(speed=mean([c["achieved_speed"] for c in walks]),
                duty=mean([c["gait"]["duty_factor_mean"] for c in walks]),
                hands=mean([c["gait"]["hand_weight_fraction"] for c in walks]),
