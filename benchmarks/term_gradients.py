@@ -34,8 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from latent_controller import state_features as sf  # noqa: E402
-from latent_controller.config import load_config  # noqa: E402
-from latent_controller.controller import LatentController  # noqa: E402
+from latent_controller.config import parse_set  # noqa: E402
 from latent_controller.objectives import TERMS, kl_weight, locomotion_objective, logit_penalty  # noqa: E402
 from latent_controller.trainer import Trainer  # noqa: E402
 from freemusco_envs.goals import ENERGY_INDEX  # noqa: E402
@@ -84,21 +83,9 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     args = p.parse_args()
 
-    from latent_controller.config import parse_set
-
-    data, _ = LatentController.read_checkpoint(args.checkpoint, training=True)
-    overrides = {"policy.batch": args.batch, "torch_threads": 1, "device": "cpu", "collection.num_envs": 1,
-                 "collection.num_workers": 1, "collection.collector": "local", "seed": args.seed}
-    overrides.update(parse_set(args.set))
-    import tempfile
-    import yaml
-
-    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
-        yaml.safe_dump(data["config"], f)
-    trainer = Trainer(load_config(f.name, overrides))
-    os.unlink(f.name)
+    overrides = {"policy.batch": args.batch, "seed": args.seed, **parse_set(args.set)}
+    trainer = Trainer.from_checkpoint(args.checkpoint, overrides)
     try:
-        trainer.load(args.checkpoint)
         if args.init_controller:
             trainer.adopt_controller(args.init_controller)
         trainer.rng = np.random.default_rng(args.seed)

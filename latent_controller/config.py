@@ -56,11 +56,15 @@ def _unflatten(overrides: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The full config: ``default.yaml`` <- ``path`` (with its bases) <- ``overrides``."""
+def load_config(path: str | Path | Mapping[str, Any] | None = None,
+                overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The full config: ``default.yaml`` <- ``path`` (with its bases; or a config mapping, such as
+    the one a training checkpoint stores) <- ``overrides``."""
     cfg = _read(DEFAULT_PATH)
     cfg.pop("base", None)
-    if path is not None:
+    if isinstance(path, Mapping):
+        cfg = merge(cfg, path)
+    elif path is not None:
         cfg = merge(cfg, _resolve(Path(path), ()))
     if overrides:
         cfg = merge(cfg, _unflatten(overrides))

@@ -562,6 +562,22 @@ class Trainer:
         """Controller checkpoint plus everything needed to resume (atomic write)."""
         self.controller.save(path, extra={"training": self.training_state()})
 
+    @classmethod
+    def from_checkpoint(cls, path: str, overrides: Mapping[str, Any] | None = None) -> "Trainer":
+        """A trainer on the config a training checkpoint stores (``overrides`` on top), loaded from
+        it: for tools that need the run's world model or objective, not its collection (one local
+        env on the CPU unless ``overrides`` say otherwise). The file is only read."""
+        from latent_controller.config import load_config
+
+        data, _ = LatentController.read_checkpoint(path, training=True)
+        if not data.get("config"):
+            raise BadFileError(path, "a training checkpoint that stores no config")
+        base = {"torch_threads": 1, "device": "cpu", "collection.num_envs": 1, "collection.num_workers": 1,
+                "collection.collector": "local"}
+        trainer = cls(load_config(data["config"], {**base, **dict(overrides or {})}))
+        trainer.load(path)
+        return trainer
+
     def load(self, path: str, transfer: bool = False) -> None:
         """Resume from a checkpoint written by :meth:`save`. The replay buffer is restored when the
         checkpoint has one (``logging.save_buffer``), else it starts empty and is refilled by

@@ -403,3 +403,11 @@ def test_python_m_exits_2_without_traceback(real, tmp_path, argv):
         "Stable-Baselines3 PPO model zip" if argv[0] == "tasks.navigate" else
         "training checkpoint" if argv[0] == "latent_controller.train" else "controller checkpoint")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["text", "truncated", "version"])
+def test_posture_model_check_checkpoint(real, tmp_path, capsys, kind):
+    from latent_controller.posture_model_check import main
+
+    p = make_bad(real, tmp_path, kind)
+    expect_exit(capsys, main, p, kind, ["--checkpoint", str(p), "--episodes", "1"])
