@@ -23,8 +23,9 @@ next ``lookahead`` (4) waypoints after the current progress, relative to the cha
 heading frame, ``[x1, y1, x2, y2, ...]`` (metres; x forward, y left).
 
 ## Reward
-``progress_weight * Δs - distance_weight * |p - next target| + alive_bonus`` per step, plus
-``lap_bonus`` when the lap completes and minus ``fall_penalty`` on a fall.
+``progress_weight * Δs - distance_weight * |p - next target| - deviation_weight * lateral_deviation
++ alive_bonus`` per step, plus ``lap_bonus`` when the lap completes and minus ``fall_penalty`` on a
+fall.
 
 ## Info
 ``lateral_deviation`` (m: distance from the root to the whole path polyline), ``mean_deviation``
@@ -217,10 +218,11 @@ class RibbonEnv(LatentTaskEnv):
         ds = self._update_progress()
         complete = self.progress >= self.path.length
         dist = float(np.hypot(*(self.targets()[0] - self.root_xy)))
-        reward = float(c["progress_weight"]) * ds - float(c["distance_weight"]) * dist + float(c["alive_bonus"])
+        dev = self.path.distance(self.root_xy)
+        reward = (float(c["progress_weight"]) * ds - float(c["distance_weight"]) * dist
+                  - float(c["deviation_weight"]) * dev + float(c["alive_bonus"]))
         if complete:
             reward += float(c["lap_bonus"])
-        dev = self.path.distance(self.root_xy)
         self._dev_sum += dev
         self._dev_n += 1
         return reward, complete, self._task_info(dev, dist)

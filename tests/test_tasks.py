@@ -188,6 +188,21 @@ def test_ribbon_env_teleport_along_path(ckpt):
     env.close()
 
 
+def test_ribbon_deviation_weight_charges_the_lateral_deviation(ckpt):
+    rewards, devs = [], []
+    for w in (0.0, 0.7):
+        env = gym.make(RIB, checkpoint=ckpt, deviation_weight=w)
+        env.reset(seed=3)
+        p = env.unwrapped.path.points[2]
+        teleport(env, p + np.array([0.0, 0.4]))  # off the path, the same for both
+        _, r, _, _, info = env.step(np.zeros(8, np.float32))
+        rewards.append(r)
+        devs.append(info["lateral_deviation"])
+        env.close()
+    assert devs[0] == devs[1] and devs[0] > 0.1
+    assert rewards[0] - rewards[1] == pytest.approx(0.7 * devs[0])
+
+
 # ---------------------------------------------------------------------------------- hyperparameters
 def test_ppo_yml_parses():
     path = ROOT / "configs" / "hyperparams" / "ppo.yml"

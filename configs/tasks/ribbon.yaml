@@ -14,6 +14,8 @@ default:
   finish_tolerance: 0.25         # lap complete when less than this arc length (m) is left
   progress_weight: 10.0          # reward per metre of arc-length progress
   distance_weight: 0.1           # minus this times the distance (m) to the next target, per step
+  deviation_weight: 0.0          # minus this times the lateral deviation (m) from the path, per step: the
+                                 # next target is 0.5 m ahead, so walking a loop wide costs little without it
   alive_bonus: 0.1               # per step, so that the distance term never makes falling attractive
   lap_bonus: 10.0                # one-off reward when the lap is complete (terminated)
   fall_penalty: 0.0              # subtracted on the step the character falls (terminated)
