@@ -1,4 +1,5 @@
-"""The comparison tables of benchmarks/ (ablation_table.py, morphology_sweep.py, posture_table.py) on evaluation files shipped in docs/."""
+"""The comparison tables of benchmarks/ (ablation_table.py, morphology_sweep.py, posture_table.py,
+posture_model_table.py) on evaluation files shipped in docs/."""
 
 import shutil
 import sys
@@ -11,6 +12,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import ablation_table  # noqa: E402
 import morphology_sweep  # noqa: E402
+import posture_model_table  # noqa: E402
 import posture_table  # noqa: E402
 
 
@@ -86,3 +88,27 @@ def test_ablation_table_rows_per_run_and_per_arm_from_the_sweeps_files(tmp_path,
     with pytest.raises(SystemExit) as e:
         ablation_table.main(["--run", "x", "s0", str(tmp_path)])
     assert e.value.code == 2
+
+
+def test_posture_model_table_groups_legs_and_elbows_per_speed_goal(tmp_path):
+    d = ROOT / "docs/data/posture"
+    out = tmp_path / "model.png"
+    text = posture_model_table.main(["--run", "7191", str(d / "model-check-7191.json"),
+                                     "--run", "27a s0", str(d / "model-check-27a-s0.json"), "--plot", str(out)])
+    lines = text.splitlines()
+    assert len(lines) == 2 + 2 * 4  # (legs, elbows) x speed goals 0, 1 per run
+    assert [line.split(" | ")[1:3] for line in lines[2:6]] == [["0", "legs"], ["0", "elbows"], ["1", "legs"], ["1", "elbows"]]
+    angle = lambda line: float(line.split(" | ")[3].rstrip("°"))  # noqa: E731
+    # the posture-goal run's encoder turns its latent less for an asked posture than 7191's, on every row
+    assert all(angle(b) < angle(a) for a, b in zip(lines[2:6], lines[6:10]))
+    assert out.stat().st_size > 10_000
+
+
+def test_posture_model_table_names_a_file_that_is_not_a_check(tmp_path):
+    other = str(ROOT / "docs/data/gait/s0-7191.json")
+    with pytest.raises(SystemExit) as e:
+        posture_model_table.main(["--run", "7191", other])
+    assert f"{other}: not a posture_model_check result" in str(e.value)
+    with pytest.raises(SystemExit) as e:
+        posture_model_table.main(["--run", "7191", str(ROOT / "docs/data/posture/model-check-7191.json"), "--steps", "20"])
+    assert "not [20]" in str(e.value)
