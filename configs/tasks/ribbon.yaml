@@ -23,6 +23,7 @@ default:
                                  # (z = normalize(prior mean + offset_scale * a)); latent_controller/wrappers.py
   offset_scale: 0.1              # prior_offset only: latent offset per unit of action
   locomotion: {}
-humanoid: {}
+humanoid:
+  deviation_weight: 0.3          # training log 30e: 5 / 5 laps, 0.22-0.30 m off on 2 seeds (0: 0.47-0.67 m)
 chimanoid: {}
 ostrich: {}

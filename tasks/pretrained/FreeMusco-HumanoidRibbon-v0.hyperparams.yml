@@ -1,5 +1,6 @@
 env_id: FreeMusco/HumanoidRibbon-v0
-env_kwargs: {}
+env_kwargs:
+  deviation_weight: 0.3
 hyperparams:
   batch_size: 256
   clip_range: 0.2
@@ -17,5 +18,5 @@ hyperparams:
   policy_kwargs: dict(log_std_init=-1.0, activation_fn=nn.ReLU, net_arch=dict(pi=[256,
     256], vf=[256, 256]))
   vf_coef: 0.5
-seed: 0
+seed: 1
 timesteps: 1000000
