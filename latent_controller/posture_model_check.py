@@ -35,8 +35,8 @@ import torch
 
 from latent_controller import state_features as sf
 from latent_controller.controller import LatentController
-from latent_controller.file_checks import check_torch_file, cli_main
-from latent_controller.probe import _model_rollout, episode_noise, run_episode
+from latent_controller.file_checks import cli_main
+from latent_controller.probe import model_rollout, episode_noise, run_episode
 from latent_controller.world_model import WorldModel
 
 
@@ -67,9 +67,10 @@ def check_condition(env, ctrl: LatentController, wm: WorldModel, targets: dict[s
     s0 = sf.recenter(s0, lay)
     goals = {"rest": torch.tensor(rest.goal_vector, dtype=torch.float32, device=dev)[None],
              "asked": torch.tensor(g_asked, dtype=torch.float32, device=dev)[None]}
-    noise = episode_noise(ctrl, [seed], k0 + T)
+    noise = episode_noise(ctrl, [seed, seed], k0 + T)  # both branches replay the episode's latent noise
     noise = None if noise is None else noise[k0:k0 + T]
-    model = {b: sf.posture(_model_rollout(wm, ctrl, s0, g, T, noise)[:, 0], lay) for b, g in goals.items()}
+    traj = model_rollout(wm, ctrl, s0.expand(2, -1), torch.cat([goals["rest"], goals["asked"]]), T, noise)
+    model = {"rest": sf.posture(traj[:, 0], lay), "asked": sf.posture(traj[:, 1], lay)}
     sim = {b: sf.posture(torch.tensor(np.stack(ep.states[k0:k0 + T + 1]), dtype=torch.float32, device=dev), lay)
            for b, ep in (("rest", rest), ("asked", asked))}
     d_post = goals["asked"][0, 5:] - goals["rest"][0, 5:]
@@ -158,8 +159,7 @@ def main(argv: list[str] | None = None) -> None:
     from latent_controller.evaluation.config import posture_conditions
     from latent_controller.trainer import Trainer
 
-    check_torch_file(args.checkpoint, "training checkpoint")  # a text file, a truncated copy: one line
-    trainer = Trainer.from_checkpoint(args.checkpoint)
+    trainer = Trainer.from_checkpoint(args.checkpoint)  # a bad file: one line, before the trainer is built
     conditions = posture_conditions(trainer.config["env"]["character"], args.postures)
     if not conditions:
         raise SystemExit(f"no postures for {trainer.config['env']['character']} in the postures file")

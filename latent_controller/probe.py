@@ -149,7 +149,7 @@ def episode_noise(ctrl: LatentController, seeds: list[int], T: int) -> np.ndarra
 
 
 @torch.no_grad()
-def _model_rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torch.Tensor, T: int,
+def model_rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torch.Tensor, T: int,
                    noise: np.ndarray | None = None) -> torch.Tensor:
     """Closed-loop world-model rollout with the controller (and, when given, the same latent
     noise as the real episodes): (T + 1, B, S)."""
@@ -216,7 +216,7 @@ def run_probe(env: gym.Env, ctrl: LatentController, wm: WorldModel, horizon: int
         origin = sf.split(s0, lay)[0][:, 0, :2]
         s0 = sf.recenter(s0, lay, origin)
         g = torch.tensor(np.stack(goals), dtype=torch.float32, device=device)
-        model = _root_quantities(_model_rollout(wm, ctrl, s0, g, T, episode_noise(ctrl, seeds, T)), lay)
+        model = _root_quantities(model_rollout(wm, ctrl, s0, g, T, episode_noise(ctrl, seeds, T)), lay)
         mj = torch.tensor(np.stack(real, 1), dtype=torch.float32, device=device)  # (T+1, B, S), NaN after a fall
         sim = _root_quantities(mj, lay)
         for k in probe_steps(horizon):
