@@ -8,8 +8,8 @@ logit penalty, KL, the fall-risk value (step and end) and the critic when enable
 batch's saturated share, goal and latent effects and posterior offset, then per term its weighted
 value, the norm of its gradient on the controller's parameters, the cosine of that gradient
 with the velocity term's and with the total's, and the norm of its gradient on the posterior's
-energy-goal input column (the first layer's weights from the energy feature: what makes the encoder
-hear the energy goal). ``--goals forward`` asks every rollout for
+energy-goal input column and on its posture-goal input columns (the first layer's weights from those
+features: what makes the encoder hear the energy and the posture goal). ``--goals forward`` asks every rollout for
 ``--speed`` m/s along the start heading (the walk probe's goal) instead of the run's goal mix.
 
 Run: ``python benchmarks/term_gradients.py --checkpoint checkpoints/in_progress/humanoid.pt
@@ -99,23 +99,28 @@ def main() -> None:
         if first is None:
             raise SystemExit("the posterior's first layer is frozen: no energy column to measure")
         col = trainer.controller.state_dim + ENERGY_INDEX
-        grads, cols = {}, {}
+        posture_cols = slice(  # the posture follows the energy in the goal features
+            trainer.controller.state_dim + ENERGY_INDEX + 1, None)
+        grads, cols, pcols = {}, {}, {}
         for name, v in terms.items():
             g = [x if x is not None else torch.zeros_like(q)
                  for x, q in zip(torch.autograd.grad(v, params, retain_graph=True, allow_unused=True), params)]
             grads[name] = torch.cat([x.flatten() for x in g])
             cols[name] = g[first][:, col]
+            pcols[name] = g[first][:, posture_cols]
         total = sum(grads.values())
         ref = grads.get("vel", total)
         print(f"iteration {trainer.iteration}, batch {args.batch}, goals {args.goals}"
               + (f" {args.speed} m/s" if args.goals == "forward" else ""))
-        print(f"{'term':<11}{'weighted':>10}{'|grad|':>10}{'cos vel':>9}{'cos total':>11}{'|grad| energy col':>19}")
+        print(f"{'term':<11}{'weighted':>10}{'|grad|':>10}{'cos vel':>9}{'cos total':>11}{'|grad| energy col':>19}{'|grad| posture cols':>21}")
         cos = torch.nn.functional.cosine_similarity
         for name, g in grads.items():
             print(f"{name:<11}{float(terms[name].detach()):>10.4f}{float(g.norm()):>10.4f}"
-                  f"{float(cos(g, ref, dim=0)):>9.3f}{float(cos(g, total, dim=0)):>11.3f}{float(cols[name].norm()):>19.3e}")
+                  f"{float(cos(g, ref, dim=0)):>9.3f}{float(cos(g, total, dim=0)):>11.3f}{float(cols[name].norm()):>19.3e}"
+                  f"{float(pcols[name].norm()):>21.3e}")
         print(f"{'total':<11}{float(sum(terms.values()).detach()):>10.4f}{float(total.norm()):>10.4f}"
-              f"{float(cos(total, ref, dim=0)):>9.3f}{1.0:>11.3f}{float(sum(cols.values()).norm()):>19.3e}")
+              f"{float(cos(total, ref, dim=0)):>9.3f}{1.0:>11.3f}{float(sum(cols.values()).norm()):>19.3e}"
+              f"{float(sum(pcols.values()).norm()):>21.3e}")
     finally:
         trainer.close()
 
