@@ -16,6 +16,7 @@ import numpy as np
 
 GOAL_KEYS = ("speed", "direction", "facing", "energy", "pose")
 ENERGY_INDEX = 4  # position of energy / energy_scale in the goal vector and the goal features
+POSTURE_START = ENERGY_INDEX + 1  # the posture features fill the rest of both
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,7 @@ from gymnasium import spaces
 from freemusco_envs.characters import build_model, load_character
 from freemusco_envs.config import load_env_config
 from freemusco_envs.energy import MuscleEnergyModel, muscle_mass
-from freemusco_envs.goals import Goal, GoalRanges, GoalSampler, goal_vector
+from freemusco_envs.goals import POSTURE_START, Goal, GoalRanges, GoalSampler, goal_vector
 from freemusco_envs.observation import SingleStateFeatures, StateLayout, posture, read_sim_state
 
 REWARD_TERMS = ("vel", "dir", "height", "up", "pose", "energy")
@@ -398,7 +398,7 @@ class LocomotionEnv(gym.Env):
         pz, fx, fy, r02, r12, r22, vx, vy = sim[self._root_idx].tolist() if root is None else root
         norm = max(math.sqrt(fx * fx + fy * fy), 1e-8)  # the root's x axis, xy part: |fwd|
         if goal is not self._goal_views[0]:
-            self._goal_views = (goal, goal[:5], goal[5:].reshape(self._features.posture_shape))
+            self._goal_views = (goal, goal[:POSTURE_START], goal[POSTURE_START:].reshape(self._features.posture_shape))
         _, goal_head, goal_posture = self._goal_views
         gvx, gvy, gfx, gfy, genergy = goal_head.tolist()
         pose = self._features.posture(sim) if pose is None else pose

@@ -46,7 +46,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from freemusco_envs.goals import ENERGY_INDEX
+from freemusco_envs.goals import ENERGY_INDEX, POSTURE_START
 from freemusco_envs.observation import StateLayout
 from latent_controller.file_checks import BadFileError, about_file, read_torch_file
 from latent_controller.threads import blas_threads
@@ -361,6 +361,18 @@ class LatentController(nn.Module):
         effect between the goals ``goal_f`` with their energy feature (scaled units) set to ``low`` and
         to ``high``. Near 0 the controller walks the same whatever energy it is asked."""
         return self.goal_change(state_f, *(with_energy(goal_f, e) for e in (low, high)))["effect"]
+
+    def posture_goal_change(self, state_f: torch.Tensor, goal_f: torch.Tensor, rest_posture: torch.Tensor) -> dict[str, float]:
+        """What the posture goals alone do: :meth:`goal_change` between the goals ``goal_f`` with their
+        posture features set to ``rest_posture`` and as asked, over the rows whose asked posture is not
+        the rest posture (NaN effect and angle when none is). Near 0 the encoder is deaf to the posture."""
+        asked = (goal_f[..., POSTURE_START:] - rest_posture).abs().amax(-1) > 1e-6
+        if not bool(asked.any()):
+            return {"effect": float("nan"), "angle_deg": float("nan")}
+        g = goal_f[asked]
+        rest = g.clone()
+        rest[..., POSTURE_START:] = rest_posture
+        return self.goal_change(state_f[asked], rest, g)
 
     @torch.no_grad()
     def explore(self, state_f: torch.Tensor, goal_f: torch.Tensor, use_prior: torch.Tensor) -> torch.Tensor:

@@ -16,7 +16,7 @@ from typing import Mapping
 import torch
 from torch.nn import functional as F
 
-from freemusco_envs.goals import ENERGY_INDEX
+from freemusco_envs.goals import ENERGY_INDEX, POSTURE_START
 from freemusco_envs.observation import StateLayout
 from latent_controller import state_features as sf
 
@@ -130,7 +130,7 @@ def locomotion_objective(
         "dir": (F.normalize(root_rot[..., :2, 0], dim=-1, eps=1e-8), g[..., 2:4]),
         "height": (F.relu(target_height - pos[..., 0, 2]), torch.zeros_like(pos[..., 0, 2])),
         "up": (root_rot[..., :, 2], torch.tensor([0.0, 0.0, 1.0], dtype=s.dtype, device=s.device).expand_as(root_rot[..., :, 2])),
-        "pose": (sf.posture(s, layout), g[..., 5:]),
+        "pose": (sf.posture(s, layout), g[..., POSTURE_START:]),
         "energy": (traj.energy, g[..., ENERGY_INDEX]),
     }
     terms: dict[str, torch.Tensor] = {}

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from freemusco_envs.goals import POSTURE_START
 from latent_controller import state_features as sf
 from latent_controller.controller import LatentController
 from latent_controller.file_checks import cli_main
@@ -73,7 +74,7 @@ def check_condition(env, ctrl: LatentController, wm: WorldModel, targets: dict[s
     model = {"rest": sf.posture(traj[:, 0], lay), "asked": sf.posture(traj[:, 1], lay)}
     sim = {b: sf.posture(torch.tensor(np.stack(ep.states[k0:k0 + T + 1]), dtype=torch.float32, device=dev), lay)
            for b, ep in (("rest", rest), ("asked", asked))}
-    d_post = goals["asked"][0, 5:] - goals["rest"][0, 5:]
+    d_post = goals["asked"][0, POSTURE_START:] - goals["rest"][0, POSTURE_START:]
     out: dict[str, Any] = {"seed": seed, "speed_goal": float(speed), "steps": {}}
     for k in steps:
         out["steps"][str(k)] = {

@@ -35,7 +35,7 @@ import torch
 
 import freemusco_envs  # noqa: F401  (registers the env ids)
 from freemusco_envs.characters.morphology import base_character
-from freemusco_envs.goals import ENERGY_INDEX
+from freemusco_envs.goals import ENERGY_INDEX, POSTURE_START
 from latent_controller import state_features as sf
 from latent_controller.buffer import ReplayBuffer
 from latent_controller.collector_factory import make_collector
@@ -320,7 +320,7 @@ class Trainer:
         posture = np.repeat(self.rest_posture[None], B, 0)
         recorded = rng.random(B) >= float(g["p_rest_posture"])
         if recorded.any():
-            posture[recorded] = self.buffer.sample_goals(int(recorded.sum()), rng)[:, 5:]
+            posture[recorded] = self.buffer.sample_goals(int(recorded.sum()), rng)[:, POSTURE_START:]
         head = np.stack([speed * np.cos(direction), speed * np.sin(direction), np.cos(facing), np.sin(facing), energy], -1)
         return torch.from_numpy(np.concatenate([head, posture], -1)).to(self.device, torch.float32)
 
@@ -437,7 +437,8 @@ class Trainer:
     def latent_diagnostics(self, start: torch.Tensor, goal: torch.Tensor, traj: Trajectory, seed: int) -> dict[str, float]:
         """What reaches the excitations, on a policy batch: the prior's and the posterior offset's
         norms, the latent and goal effects (seeded by ``seed``), the energy goal's effect (the lowest
-        against the highest of the policy goals' energy range) and the rollout's saturated share.
+        against the highest of the policy goals' energy range), the posture goals' effect and latent
+        angle (the batch's asked postures against the rest posture) and the rollout's saturated share.
         The features are computed once for all of them."""
         ctrl = self.controller
         state_f, goal_f = sf.state_features(start, self.layout), sf.goal_features(start, goal, self.layout)
@@ -447,6 +448,9 @@ class Trainer:
                 "latent_effect": ctrl.latent_effect(state_f, torch.Generator().manual_seed(seed)),
                 "goal_effect": ctrl.goal_effect(state_f, goal_f, torch.Generator().manual_seed(seed)),
                 "energy_goal_effect": ctrl.energy_goal_effect(state_f, goal_f, *(e / self.energy_scale for e in self.energy_range)),
+                **{f"posture_goal_{k}": v for k, v in ctrl.posture_goal_change(
+                    state_f, goal_f, torch.as_tensor(self.rest_posture, dtype=goal_f.dtype, device=goal_f.device)).items()
+                   if k in ("effect", "angle_deg")},
                 "saturated": saturated_share(traj.logits)}
 
     # ------------------------------------------------------------------ one iteration
@@ -458,7 +462,8 @@ class Trainer:
                                           "policy_lag", "worker_restarts")]  # the last two: Ray only
         keys += ["wm/loss", "wm/grad_norm"] + [f"wm/err1_{g}" for g in GROUPS] + [f"wm/errk_{g}" for g in GROUPS]
         keys += [f"policy/{k}" for k in ("loss", "objective", "kl", "kl_weight", "grad_norm", "prior_norm", "offset_norm",
-                                                   "latent_effect", "goal_effect", "energy_goal_effect", "saturated")]
+                                                   "latent_effect", "goal_effect", "energy_goal_effect", "posture_goal_effect",
+                                                   "posture_goal_angle_deg", "saturated")]
         keys += [f"policy/term_{t}" for t in (*TERMS, "action", "logit", "risk_step", "risk_end", "critic_end")]
         keys += [f"critic/{k}" for k in ("loss", "mean", "target_mean", "grad_norm", "weight")]
         keys += [f"value/{k}" for k in ("loss", "grad_norm", "mean", "target_mean", "abs_err", "fell_share")]

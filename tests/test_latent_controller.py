@@ -226,6 +226,31 @@ def test_energy_goal_effect_hears_only_the_energy_feature():
     assert c.energy_goal_effect(states, goals, 0.0, 3.0) < 1e-6 < c.goal_effect(states, goals, torch.Generator().manual_seed(0))
 
 
+def test_posture_goal_change_hears_only_the_posture_features():
+    from freemusco_envs.goals import POSTURE_START
+
+    c = _ctrl()
+    states, goals = torch.randn(64, c.state_dim), torch.randn(64, c.goal_dim)
+    rest = torch.zeros(c.goal_dim - POSTURE_START)
+    with torch.no_grad():
+        torch.nn.init.normal_(c.posterior.net[-1].weight, std=0.3)
+    heard = c.posture_goal_change(states, goals, rest)
+    assert heard["effect"] > 0.001 and heard["angle_deg"] > 0.01
+    # every goal asks the rest posture: nothing to measure
+    at_rest = goals.clone()
+    at_rest[:, POSTURE_START:] = rest
+    assert np.isnan(c.posture_goal_change(states, at_rest, rest)["effect"])
+    # rows at rest are left out, not counted as deaf: half at rest gives the other half's change
+    half = goals.clone()
+    half[32:, POSTURE_START:] = rest
+    torch.testing.assert_close(torch.tensor(c.posture_goal_change(states, half, rest)["effect"]),
+                               torch.tensor(c.posture_goal_change(states[:32], goals[:32], rest)["effect"]))
+    # an encoder deaf to the posture inputs (their first-layer columns zeroed)
+    with torch.no_grad():
+        c.posterior.net[0].weight[:, c.state_dim + POSTURE_START:].zero_()
+    assert c.posture_goal_change(states, goals, rest)["effect"] < 1e-6 < c.goal_effect(states, goals, torch.Generator().manual_seed(0))
+
+
 def test_policy_step_logits_are_the_actions_before_the_sigmoid():
     c = _ctrl()
     s, g = torch.randn(8, c.state_dim), torch.randn(8, c.goal_dim)

@@ -132,7 +132,9 @@ def test_logit_penalty_enters_the_policy_loss_and_is_logged(tmp_path):
     from latent_controller.trainer import Trainer
 
     for weight in (0.0, 0.5):
-        t = Trainer(load_config(CFG, parse_set(TINY + [f"policy.logit_penalty.weight={weight}"])))
+        # the second run also asks a random posture in every goal: its posture effect is measured
+        asked = ["env.kwargs.goal_sampling.p_random_pose=1.0", "goals.p_rest_posture=0.0"] if weight else []
+        t = Trainer(load_config(CFG, parse_set(TINY + [f"policy.logit_penalty.weight={weight}"] + asked)))
         try:
             for _ in range(2):  # the second iteration trains the policy on a buffer with windows
                 m = t.train_iteration()
@@ -140,6 +142,10 @@ def test_logit_penalty_enters_the_policy_loss_and_is_logged(tmp_path):
             t.close()
         assert 0.0 <= m["policy/saturated"] <= 1.0 and np.isfinite(m["policy/goal_effect"])
         assert m["policy/energy_goal_effect"] >= 0.0
+        if weight:
+            assert m["policy/posture_goal_effect"] > 0.0 and m["policy/posture_goal_angle_deg"] > 0.0
+        else:  # only the rest posture asked
+            assert np.isnan(m["policy/posture_goal_effect"])
         assert np.isnan(m["policy/term_logit"]) if weight == 0 else m["policy/term_logit"] >= 0.0
     with pytest.raises(ConfigError, match="policy.logit_penalty.weight"):
         load_config(CFG, {"policy.logit_penalty.weight": -0.1})
