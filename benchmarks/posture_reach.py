@@ -42,6 +42,7 @@ from freemusco_envs.goals import POSTURE_START  # noqa: E402
 from latent_controller import state_features as sf  # noqa: E402
 from latent_controller.controller import LatentController, normalize_latent  # noqa: E402
 from latent_controller.file_checks import cli_main  # noqa: E402
+from latent_controller.posture_model_check import posture_response  # noqa: E402
 from latent_controller.world_model import WorldModel  # noqa: E402
 
 OPTIMISERS = ("excitations", "latents", "offset")
@@ -79,11 +80,6 @@ def rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torc
     return torch.stack(states), torch.stack(acts)
 
 
-def response(p: torch.Tensor, p_ref: torch.Tensor, d_posture: torch.Tensor) -> float:
-    """Share of the asked change ``d_posture`` realised by ``p`` from ``p_ref``, along it."""
-    return float(((p - p_ref) * d_posture).sum() / (d_posture * d_posture).sum())
-
-
 def reach(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, g_rest: torch.Tensor, g_asked: torch.Tensor,
           a0: torch.Tensor, optimiser: str, T: int, iters: int, lr: float, up_weight: float = 5.0) -> dict[str, Any]:
     """One optimiser's result (see the module docstring); ``a0`` (T, A) starts ``excitations``."""
@@ -115,8 +111,8 @@ def reach(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, g_rest: torc
         states, acts = run(param)
         post = sf.posture(states, lay)
     out = {"loss_start": float(loss_of(start_states)), "loss": float(loss_of(states)),
-           "response_model_mid": response(post[T // 2], base[T // 2], d_posture),
-           "response_model_end": response(post[T], base[T], d_posture)}
+           "response_model_mid": posture_response(post[T // 2], base[T // 2], d_posture),
+           "response_model_end": posture_response(post[T], base[T], d_posture)}
     if optimiser == "excitations":
         out["excitation_change"] = float((acts - a0).abs().mean())
         out["excitations"] = acts.numpy()
@@ -197,7 +193,7 @@ def main(argv: list[str] | None = None) -> None:
                     sim = lambda st, k: sf.posture(torch.tensor(st[k - 1], dtype=torch.float32)[None], wm.layout)[0]  # noqa: E731
                     row["mujoco_steps_up"] = n
                     for key, k in (("mid", args.steps // 2), ("end", args.steps)):
-                        row[f"response_mujoco_{key}"] = response(sim(asked_sim, k), sim(rest_sim, k), d_posture) if k <= n else float("nan")
+                        row[f"response_mujoco_{key}"] = posture_response(sim(asked_sim, k), sim(rest_sim, k), d_posture) if k <= n else float("nan")
                 results.append(row)
                 print(json.dumps(row))
     finally:

@@ -41,7 +41,7 @@ from latent_controller.probe import model_rollout, episode_noise, run_episode
 from latent_controller.world_model import WorldModel
 
 
-def _response(p: torch.Tensor, p_rest_goal: torch.Tensor, d_posture: torch.Tensor) -> float:
+def posture_response(p: torch.Tensor, p_rest_goal: torch.Tensor, d_posture: torch.Tensor) -> float:
     """Share of the asked change ``d_posture`` that ``p`` realised from ``p_rest_goal`` (along it)."""
     den = float((d_posture * d_posture).sum())
     return float(((p - p_rest_goal) * d_posture).sum()) / den if den > 0 else math.nan
@@ -78,8 +78,8 @@ def check_condition(env, ctrl: LatentController, wm: WorldModel, targets: dict[s
     out: dict[str, Any] = {"seed": seed, "speed_goal": float(speed), "steps": {}}
     for k in steps:
         out["steps"][str(k)] = {
-            "response_mujoco": _response(sim["asked"][k], sim["rest"][k], d_post),
-            "response_model": _response(model["asked"][k], model["rest"][k], d_post),
+            "response_mujoco": posture_response(sim["asked"][k], sim["rest"][k], d_post),
+            "response_model": posture_response(model["asked"][k], model["rest"][k], d_post),
             "model_error": float((model["asked"][k] - sim["asked"][k]).abs().mean()),
             "model_error_rest_goal": float((model["rest"][k] - sim["rest"][k]).abs().mean()),
         }

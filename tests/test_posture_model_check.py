@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from latent_controller.config import load_config
-from latent_controller.posture_model_check import _response, main
+from latent_controller.posture_model_check import main, posture_response
 from latent_controller.trainer import Trainer
 from tests.test_balance import TINY
 
@@ -16,12 +16,12 @@ from tests.test_balance import TINY
 def test_response_is_the_share_of_the_asked_change_along_it():
     d = torch.tensor([0.2, -0.4, 0.0])
     rest = torch.tensor([1.0, 1.0, 1.0])
-    assert _response(rest + d, rest, d) == pytest.approx(1.0)
-    assert _response(rest, rest, d) == pytest.approx(0.0)
-    assert _response(rest + 0.5 * d, rest, d) == pytest.approx(0.5)
-    assert _response(rest - d, rest, d) == pytest.approx(-1.0)
-    assert _response(rest + torch.tensor([0.0, 0.0, 3.0]), rest, d) == pytest.approx(0.0)  # off the asked direction
-    assert math.isnan(_response(rest, rest, torch.zeros(3)))
+    assert posture_response(rest + d, rest, d) == pytest.approx(1.0)
+    assert posture_response(rest, rest, d) == pytest.approx(0.0)
+    assert posture_response(rest + 0.5 * d, rest, d) == pytest.approx(0.5)
+    assert posture_response(rest - d, rest, d) == pytest.approx(-1.0)
+    assert posture_response(rest + torch.tensor([0.0, 0.0, 3.0]), rest, d) == pytest.approx(0.0)  # off the asked direction
+    assert math.isnan(posture_response(rest, rest, torch.zeros(3)))
 
 
 def test_command_line_on_a_trained_checkpoint(tmp_path, capsys):
