@@ -40,25 +40,22 @@ sys.path.insert(0, str(ROOT))
 
 from freemusco_envs.goals import POSTURE_START  # noqa: E402
 from latent_controller import state_features as sf  # noqa: E402
-from latent_controller.controller import LatentController, normalize_latent  # noqa: E402
+from latent_controller.controller import LatentController  # noqa: E402
 from latent_controller.file_checks import cli_main  # noqa: E402
 from latent_controller.posture_model_check import posture_response  # noqa: E402
+from latent_controller.probe import run_episode  # noqa: E402
 from latent_controller.world_model import WorldModel  # noqa: E402
 
 OPTIMISERS = ("excitations", "latents", "offset")
 
 
-def settle(env, ctrl: LatentController, seed: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """Stand ``steps`` control steps from reset ``seed`` under the rest goal: the sim state there and the
-    excitations the controller would give next."""
-    if hasattr(ctrl, "set_latent_noise"):
-        ctrl.set_latent_noise(seed=seed)
-    obs, info = env.reset(seed=seed, options={"goal": {"speed": 0.0, "direction": 0.0, "facing": 0.0}})
-    for _ in range(steps):
-        obs, _, terminated, _, info = env.step(ctrl.act(obs))
-        if terminated:
-            raise RuntimeError(f"the controller fell within --settle from reset seed {seed}")
-    return np.array(info["sim_state"], dtype=np.float64), np.asarray(ctrl.act(obs), dtype=np.float64)
+def settle(env, ctrl: LatentController, seed: int, steps: int) -> np.ndarray:
+    """Stand ``steps`` control steps from reset ``seed`` under the rest goal (:func:`probe.run_episode`); the
+    env is left there. Returns the sim state."""
+    ep = run_episode(env, ctrl, {"speed": 0.0, "direction": 0.0, "facing": 0.0}, seed, steps, record=steps)
+    if not ep.full:
+        raise RuntimeError(f"the controller fell within --settle from reset seed {seed}")
+    return ep.states[-1]
 
 
 def rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torch.Tensor, T: int,
@@ -70,10 +67,9 @@ def rollout(wm: WorldModel, ctrl: LatentController, s0: torch.Tensor, goal: torc
     for t in range(T):
         if excitations is not None:
             a = excitations[t][None]
-        else:
-            sn, gn = ctrl.normalize_inputs(sf.state_features(s, lay), sf.goal_features(s, goal[None], lay))
-            z = ctrl.prior(sn) + ctrl.posterior(sn, gn) + latent_offset[min(t, len(latent_offset) - 1)]
-            a = torch.sigmoid(ctrl.decoder.logits(sn, normalize_latent(z, ctrl.latent_eps)).float())
+        else:  # the offset enters where the latent noise does: z = mu_prior + delta_mu + offset
+            a, _ = ctrl.policy_step(sf.state_features(s, lay), sf.goal_features(s, goal[None], lay), sample=False,
+                                    noise=latent_offset[min(t, len(latent_offset) - 1)])
         s, _ = wm(s, a)
         states.append(s[0])
         acts.append(a[0])
@@ -174,7 +170,7 @@ def main(argv: list[str] | None = None) -> None:
     results: list[dict[str, Any]] = []
     try:
         for name in names:
-            s_np, _ = settle(env, ctrl, args.seed, k0)
+            s_np = settle(env, ctrl, args.seed, k0)
             s0 = sf.recenter(torch.tensor(s_np, dtype=torch.float32)[None], wm.layout)[0]
             g_rest = torch.tensor(u.goal_vector, dtype=torch.float32)
             u.set_goal(speed=0.0, pose=conditions[name])

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import math
 import os
 from pathlib import Path
 from typing import Any, Mapping
@@ -365,10 +366,10 @@ class LatentController(nn.Module):
     def posture_goal_change(self, state_f: torch.Tensor, goal_f: torch.Tensor, rest_posture: torch.Tensor) -> dict[str, float]:
         """What the posture goals alone do: :meth:`goal_change` between the goals ``goal_f`` with their
         posture features set to ``rest_posture`` and as asked, over the rows whose asked posture is not
-        the rest posture (NaN effect and angle when none is). Near 0 the encoder is deaf to the posture."""
+        the rest posture (all NaN when none is). Near 0 the encoder is deaf to the posture."""
         asked = (goal_f[..., POSTURE_START:] - rest_posture).abs().amax(-1) > 1e-6
         if not bool(asked.any()):
-            return {"effect": float("nan"), "angle_deg": float("nan")}
+            return dict.fromkeys(("effect", "angle_deg", "excitation_a", "excitation_b"), math.nan)
         g = goal_f[asked]
         rest = g.clone()
         rest[..., POSTURE_START:] = rest_posture

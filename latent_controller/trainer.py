@@ -443,14 +443,13 @@ class Trainer:
         ctrl = self.controller
         state_f, goal_f = sf.state_features(start, self.layout), sf.goal_features(start, goal, self.layout)
         sn, gn = ctrl.normalize_inputs(state_f, goal_f)
+        posture = ctrl.posture_goal_change(state_f, goal_f, goal_f.new_tensor(self.rest_posture))
         return {"prior_norm": float(ctrl.prior(sn).norm(dim=-1).mean()),
                 "offset_norm": float(ctrl.posterior(sn, gn).norm(dim=-1).mean()),
                 "latent_effect": ctrl.latent_effect(state_f, torch.Generator().manual_seed(seed)),
                 "goal_effect": ctrl.goal_effect(state_f, goal_f, torch.Generator().manual_seed(seed)),
                 "energy_goal_effect": ctrl.energy_goal_effect(state_f, goal_f, *(e / self.energy_scale for e in self.energy_range)),
-                **{f"posture_goal_{k}": v for k, v in ctrl.posture_goal_change(
-                    state_f, goal_f, torch.as_tensor(self.rest_posture, dtype=goal_f.dtype, device=goal_f.device)).items()
-                   if k in ("effect", "angle_deg")},
+                "posture_goal_effect": posture["effect"], "posture_goal_angle_deg": posture["angle_deg"],
                 "saturated": saturated_share(traj.logits)}
 
     # ------------------------------------------------------------------ one iteration
