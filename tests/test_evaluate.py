@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -219,6 +220,44 @@ def test_shipped_posture_conditions_fit_their_characters():
         for targets in conds.values():
             goal = u.goal_ranges_obj.make({"pose": targets}, u.rest_pose)
             assert not np.allclose(goal.pose, u.rest_pose)
+
+
+def test_trained_posture_conditions_lie_inside_the_training_spread():
+    """configs/evaluation/postures_trained.yaml asks what humanoid_scratch.yaml's goal noise can ask:
+    every targeted joint within 1.5 noise std of the rest pose, unlike postures.yaml's bent elbows."""
+    from latent_controller.config import load_config
+    from latent_controller.evaluation import make_env
+    from latent_controller.evaluation.config import posture_conditions
+
+    root = Path(__file__).resolve().parents[1]
+    gs = load_config(root / "configs/latent/humanoid_scratch.yaml")["env"]["kwargs"]["goal_sampling"]
+    u = make_env("humanoid").unwrapped
+    names = list(u.goal_ranges_obj.pose_joints)
+    rest = dict(zip(names, u.rest_pose))
+    conds = posture_conditions("humanoid", root / "configs/evaluation/postures_trained.yaml")
+    assert len(conds) >= 3
+    for targets in conds.values():
+        for joint, angle in targets.items():
+            assert any(k in joint for k in gs["pose_noise_joints"]), joint
+            assert abs(angle - rest[joint]) <= 1.5 * gs["pose_noise"], (joint, angle)
+    far = posture_conditions("humanoid")["bent_elbows"]
+    assert max(abs(a - rest[j]) for j, a in far.items()) > 3 * gs["pose_noise"]
+
+
+def test_evaluate_asks_the_postures_of_the_given_file(tmp_path):
+    pytest.importorskip("matplotlib")
+    from latent_controller.evaluation import EvalConfig, evaluate, make_env
+
+    f = tmp_path / "postures.yaml"
+    f.write_text("humanoid:\n  left_elbow: {elbow_l: 0.8}\n")
+    env = make_env("humanoid")
+    action = np.full(env.unwrapped.n_muscles, 0.05, np.float32)
+    cfg = EvalConfig(settle_s=0.06, posture_speeds=(0.0,), posture_s=0.3, posture_window_s=0.15, posture_episodes=1)
+    m = evaluate("humanoid", lambda obs: action, tmp_path / "out", config=cfg, env=env, sections=["posture"],
+                 progress=False, postures_file=f)
+    env.close()
+    assert [c["condition"] for c in m["posture"]["summary"]] == ["left_elbow"]
+    assert m["posture"]["conditions"] == {"left_elbow": {"elbow_l": 0.8}}
 
 
 def test_posture_conditions_bad_file(tmp_path):

@@ -38,6 +38,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--max-goal-turn", type=max_goal_turn_arg, default=None,
                    help="rad: the goal-turn bound the controller runs with (default: the one it was shipped with; "
                         "0: goals shown as they are), as in latent_controller.milestones")
+    p.add_argument("--postures", default=None,
+                   help="postures YAML for the posture section (default configs/evaluation/postures.yaml)")
     args = p.parse_args(argv)
 
     import torch
@@ -60,6 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         state_dim=getattr(ctrl, "state_dim", None), latent_dim=getattr(ctrl, "latent_dim", None),
         checkpoint=ckpt, seed=args.seed, video=args.video, quick=args.quick, sections=args.sections,
         progress=not args.no_progress, max_goal_turn=ctrl.max_goal_turn,
+        postures_file=args.postures,
     )
     env.close()
     print(markdown_report(m).split("\n## Speed")[0])

@@ -31,11 +31,13 @@ from latent_controller.evaluation.video import record_video
 def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: EvalConfig | None = None,
              env=None, decode: Decode | None = None, state_dim: int | None = None, latent_dim: int | None = None,
              checkpoint: str | None = None, seed: int = 0, video: bool = False, quick: bool = False,
-             sections: Sequence[str] = SECTIONS, progress: bool = True, max_goal_turn: float | None = None) -> dict:
+             sections: Sequence[str] = SECTIONS, progress: bool = True, max_goal_turn: float | None = None,
+             postures_file: str | Path | None = None) -> dict:
     """Run the selected sections, write metrics.json, metrics.md and plots to ``out_dir``, and
     return the metrics. The latent-space section runs only with ``decode``, ``state_dim`` and
     ``latent_dim``. ``max_goal_turn`` (rad) is the policy's goal-turn bound, recorded in the metrics
-    (the policy applies it; None: not a bounded controller)."""
+    (the policy applies it; None: not a bounded controller). ``postures_file``: the runtime target postures
+    (default ``configs/evaluation/postures.yaml``)."""
     from tqdm import tqdm
 
     cfg = config or (EvalConfig.quick() if quick else EvalConfig())
@@ -50,7 +52,7 @@ def evaluate(character: str, policy: Policy, out_dir: str | Path, *, config: Eva
     vmax = float(u.goal_ranges["speed"][1])
     speeds = tuple(cfg.speeds) if cfg.speeds is not None else default_speeds(character, vmax)
     has_latent = decode is not None and state_dim is not None and latent_dim is not None
-    postures = posture_conditions(character) if "posture" in sections else {}
+    postures = posture_conditions(character, postures_file) if "posture" in sections else {}
     todo = {
         "speed": len(speeds), "direction": len(cfg.turn_angles_deg), "robustness": cfg.robust_episodes,
         "energy_gait": 2 * len(cfg.gait_speeds), "posture": len(postures) * len(cfg.posture_speeds) * cfg.posture_episodes,
