@@ -125,6 +125,17 @@ class GoalSampler:
     p_random_pose: float = 0.0
     pose_noise: float = 0.2
     pose_noise_joints: tuple[str, ...] = ()
+    pose_joint_share: float = 1.0  # < 1: each listed joint is noised with this probability (at least one)
+
+    def __post_init__(self) -> None:
+        for name in ("p_stand", "p_independent_facing", "p_random_pose"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"goal_sampling.{name} must lie in [0, 1], got {v!r}")
+        if not 0.0 < self.pose_joint_share <= 1.0:
+            raise ValueError(f"goal_sampling.pose_joint_share must lie in (0, 1], got {self.pose_joint_share!r}")
+        if self.pose_noise < 0:
+            raise ValueError(f"goal_sampling.pose_noise must be >= 0, got {self.pose_noise!r}")
 
     def sample(self, rng: np.random.Generator, default_pose: np.ndarray) -> Goal:
         lo, hi = self.ranges.speed
@@ -135,6 +146,11 @@ class GoalSampler:
         pose = default_pose.copy()
         if self.p_random_pose > 0 and rng.random() < self.p_random_pose:
             mask = np.array([any(k in n for k in self.pose_noise_joints) for n in self.ranges.pose_joints])
+            if self.pose_joint_share < 1.0 and mask.any():  # a few joints asked alone, as an evaluation asks them
+                listed = np.flatnonzero(mask)
+                keep = listed[rng.random(listed.size) < self.pose_joint_share]
+                mask = np.zeros_like(mask)
+                mask[keep if keep.size else rng.choice(listed, 1)] = True
             pose = pose + mask * rng.normal(0.0, self.pose_noise, size=pose.shape)
             pose = np.clip(pose, self.ranges.pose_low, self.ranges.pose_high)
         return Goal(speed=speed, direction=direction, facing=facing, energy=energy, pose=pose)

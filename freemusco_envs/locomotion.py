@@ -115,6 +115,7 @@ class LocomotionEnv(gym.Env):
             p_random_pose=gs["p_random_pose"],
             pose_noise=gs["pose_noise"],
             pose_noise_joints=tuple(gs["pose_noise_joints"]),
+            pose_joint_share=gs["pose_joint_share"],
         )
         self.rest_posture = self.posture_of_pose(self.rest_pose)
 

@@ -222,3 +222,28 @@ def test_timestep_override():
     with pytest.raises(ValueError, match="unknown config key 'frame_skp'"):
         gym.make(IDS["humanoid"], frame_skp=3)
     e.close()
+
+
+def test_pose_joint_share_asks_a_few_joints_alone():
+    """goal_sampling.pose_joint_share < 1 noises a random subset of the listed joints (never none);
+    1 noises all of them; a share outside (0, 1] is an error naming the field."""
+    rng = np.random.default_rng(0)
+    e = gym.make(IDS["humanoid"], goal_sampling={"p_random_pose": 1.0, "pose_noise": 0.4,
+                                                 "pose_noise_joints": ["hip", "knee", "ankle", "elbow"],
+                                                 "pose_joint_share": 0.2})
+    u = e.unwrapped
+    listed = np.array([any(k in n for k in ("hip", "knee", "ankle", "elbow")) for n in u.goal_ranges_obj.pose_joints])
+    counts = []
+    for _ in range(200):
+        moved = ~np.isclose(u.goal_sampler.sample(rng, u.rest_pose).pose, u.rest_pose)
+        assert not (moved & ~listed).any() and moved.any()
+        counts.append(int(moved.sum()))
+    assert 1 <= np.mean(counts) <= 0.2 * listed.sum() + 1 and max(counts) < listed.sum()
+    e.close()
+    full = gym.make(IDS["humanoid"], goal_sampling={"p_random_pose": 1.0, "pose_noise": 0.4,
+                                                    "pose_noise_joints": ["hip", "knee", "ankle", "elbow"]})
+    moved = ~np.isclose(full.unwrapped.goal_sampler.sample(rng, full.unwrapped.rest_pose).pose, full.unwrapped.rest_pose)
+    assert moved.sum() >= listed.sum() - 4  # every listed joint but those clipped at a limit
+    full.close()
+    with pytest.raises(ValueError, match="goal_sampling.pose_joint_share"):
+        gym.make(IDS["humanoid"], goal_sampling={"pose_joint_share": 0.0})

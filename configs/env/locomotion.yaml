@@ -23,6 +23,7 @@ default:
     p_random_pose: 0.0
     pose_noise: 0.2
     pose_noise_joints: [hip, knee, ankle]
+    pose_joint_share: 1.0      # each listed joint noised with this probability (at least one); 1: all of them
   reward_weights:            # reward = -(sum of weight * per-step term)
     vel: 1.0
     dir: 0.5
